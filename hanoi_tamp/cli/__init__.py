@@ -1,0 +1,1 @@
+"""The ``hanoi-tamp`` command line."""

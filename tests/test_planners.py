@@ -1,0 +1,101 @@
+"""Every planner on the Hanoi and example problems: move counts, validation, unsolvable goals."""
+
+import pytest
+
+from hanoi_tamp.errors import (
+    PlannerNotApplicableError,
+    UnknownPlannerError,
+    UnsolvableError,
+)
+from hanoi_tamp.planning import (
+    GoalSpec,
+    SymbolicState,
+    get_planner,
+    hanoi_problem,
+    load_problem,
+    plan,
+    planner_names,
+    validate_plan,
+)
+from tests.conftest import DOMAINS
+
+ALL_VARIANTS = [(name, optimal) for name in planner_names() for optimal in (False, True)]
+
+
+@pytest.mark.parametrize(("planner", "optimal"), ALL_VARIANTS)
+@pytest.mark.parametrize(("robot_at", "actions"), [("l1", 27), ("origin", 28)])
+def test_hanoi_3_has_seven_moves(planner, optimal, robot_at, actions):
+    result = plan(hanoi_problem(3, robot_at=robot_at), planner, optimal=optimal)
+    assert result.plan.moves == 7
+    assert len(result.plan) == actions
+    assert [a.name for a in result.plan.actions].count("locomotion") == actions - 14
+
+
+@pytest.mark.parametrize("planner", planner_names())
+def test_hanoi_4_has_fifteen_moves(planner):
+    result = plan(hanoi_problem(4), planner)
+    assert result.plan.moves == 15
+    assert len(result.plan) == 60
+
+
+@pytest.mark.parametrize("goal", ["l2", "l3"])
+def test_recursion_reaches_any_goal_tower(goal):
+    problem = hanoi_problem(5, goal=goal)
+    result = plan(problem, "recursion")
+    assert result.plan.moves == 31
+    last = result.plan.actions[-1]
+    assert last.name == "stack" and last.args[-1] == goal
+
+
+@pytest.mark.parametrize("name", ["reverse_tower", "two_stacks"])
+@pytest.mark.parametrize("planner", ["pyperplan", "fast-downward"])
+def test_examples_solve_and_validate(name, planner):
+    problem = load_problem(DOMAINS / "box_rearrangement.pddl", DOMAINS / f"{name}.pddl")
+    result = plan(problem, planner)
+    validate_plan(problem, result.plan)  # raises if invalid
+    assert result.plan.moves >= 3
+
+
+def test_every_plan_obeys_the_size_order():
+    result = plan(hanoi_problem(4), "pyperplan")
+    for action in result.plan.actions:
+        if action.name == "stack":
+            box, under, _ = action.args
+            assert int(box[1:]) < int(under[1:])
+
+
+@pytest.mark.parametrize("planner", ["pyperplan", "fast-downward"])
+def test_large_on_small_is_unsolvable(planner):
+    state = SymbolicState.hanoi(3)
+    problem = state.to_problem("(and (on b3 b1))", name="impossible")
+    with pytest.raises(UnsolvableError) as caught:
+        plan(problem, planner)
+    assert "unsolvable" in caught.value.status
+
+
+def test_recursion_refuses_non_hanoi_goal():
+    problem = load_problem(DOMAINS / "box_rearrangement.pddl", DOMAINS / "two_stacks.pddl")
+    with pytest.raises(PlannerNotApplicableError, match="not a Hanoi goal"):
+        plan(problem, "recursion")
+
+
+def test_recursion_from_a_scattered_state():
+    state = SymbolicState(
+        ["b1", "b2", "b3"], {"l1": ["b3"], "l2": ["b1"], "l3": ["b2"]}, robot_at="l2"
+    )
+    problem = state.to_problem(GoalSpec.hanoi(3, "l1"), name="scattered")
+    recursion = plan(problem, "recursion")
+    optimal = plan(problem, "fast-downward", optimal=True)
+    assert recursion.plan.moves == 2  # b2 onto b3, then b1 onto b2
+    assert recursion.plan.moves == optimal.plan.moves
+
+
+def test_unknown_planner_lists_valid_names():
+    with pytest.raises(UnknownPlannerError, match="pyperplan, fast-downward, recursion"):
+        get_planner("lama")
+
+
+def test_timeout_reports_unsolvable_with_timeout_status():
+    with pytest.raises(UnsolvableError) as caught:
+        plan(hanoi_problem(8), "pyperplan", optimal=True, timeout=0.5)
+    assert caught.value.status == "timeout"

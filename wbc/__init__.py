@@ -1,0 +1,1 @@
+"""The shared whole-body controller: masked directives in, joint PD targets out."""
