@@ -128,8 +128,9 @@ def main(argv: list[str] | None = None) -> None:
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1) + "\n")
-    Console().print(table(rows))
-    Console().print(f"results: {args.out}")
+    console = Console(width=max(Console().width, 110))
+    console.print(table(rows))
+    console.print(f"results: {args.out}")
 
 
 if __name__ == "__main__":
