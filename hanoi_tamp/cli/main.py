@@ -7,7 +7,7 @@ import logging
 import typer
 
 from hanoi_tamp import __version__
-from hanoi_tamp.cli import plan_commands
+from hanoi_tamp.cli import plan_commands, world_commands
 
 app = typer.Typer(
     name="hanoi-tamp",
@@ -17,6 +17,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 plan_commands.register(app)
+world_commands.register(app)
 
 
 def _version(value: bool) -> None:

@@ -1,0 +1,1 @@
+"""The simulated world: scenes, instances, randomization, perception."""

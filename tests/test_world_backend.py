@@ -1,0 +1,180 @@
+"""The MuJoCo world: scenes for both robots, standing under constant PD, monitors, perception."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hanoi_tamp.backends.mujoco_backend import MujocoBackend
+from hanoi_tamp.errors import BadInputError
+from hanoi_tamp.planning import SymbolicState
+from hanoi_tamp.robots import load_robot
+from hanoi_tamp.world.instance import sample_instance
+from hanoi_tamp.world.perception import PerceptionConfig
+from hanoi_tamp.world.scene import build_scene, robot_body_and_joint_names
+from hanoi_tamp.world.symbolic import symbolic_state_from_percept
+from wbc.signals import JointTargets
+
+
+def instance_for(robot_name: str, seed: int, dr: bool):
+    robot = load_robot(robot_name)
+    bodies, joints = robot_body_and_joint_names(robot) if dr else ((), ())
+    return robot, sample_instance(
+        seed, robot=robot_name, dr=dr, body_names=bodies, joint_names=joints
+    )
+
+
+def run(backend: MujocoBackend, seconds: float, targets=None) -> None:
+    hold = targets or JointTargets.hold(backend.robot.standing_q)
+    for _ in range(int(round(seconds / backend.control_dt))):
+        backend.step(hold)
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "h1"])
+@pytest.mark.parametrize("seed", [0, 11, 123])
+def test_scene_builds_for_any_seed(robot_name, seed):
+    robot, instance = instance_for(robot_name, seed, dr=True)
+    model, index = build_scene(instance, robot)
+    assert model.nu == 2 * len(robot.joints)  # a PD servo and a torque motor per joint
+    assert set(index.box_bodies) == {"b1", "b2", "b3"}
+    # Gains and torque limits are the spec's, not the model file's stiff servos.
+    assert np.allclose(model.actuator_gainprm[index.servos, 0], robot.kp)
+    joints = model.dof_jntid[index.joint_dof]
+    assert np.allclose(model.jnt_actfrcrange[joints, 1], robot.torque_limits)
+
+
+@pytest.mark.parametrize("robot_name", ["g1", "h1"])
+@pytest.mark.parametrize("dr", [False, True])
+def test_standing_30s_under_constant_targets(robot_name, dr):
+    robot, instance = instance_for(robot_name, 5, dr)
+    backend = MujocoBackend(instance, robot)
+    backend.reset()
+    run(backend, 30.0)
+    assert backend.time == pytest.approx(30.0)
+    assert backend.events == []
+    height = backend.data.xpos[backend.index.base_body][2]
+    assert height > 0.9 * robot.nominal_base_height
+    # The initial tower stays stacked: b1 on b2 on b3 on the floor at l1.
+    supports = backend.monitor.supports(backend.data)
+    assert (supports["b1"].kind, supports["b1"].under) == ("box", "b2")
+    assert (supports["b2"].kind, supports["b2"].under) == ("box", "b3")
+    assert (supports["b3"].kind, supports["b3"].tower) == ("floor", "l1")
+
+
+def test_comm_delay_comes_from_the_instance():
+    _, instance = instance_for("g1", 2, dr=True)
+    backend = MujocoBackend(instance)
+    assert 0.002 <= backend.delay <= 0.004
+    assert MujocoBackend(sample_instance(2)).delay == 0.0
+
+
+def test_torques_respect_limits():
+    backend = MujocoBackend(sample_instance(1))
+    backend.reset()
+    wild = JointTargets.hold(backend.robot.standing_q + 2.0)
+    backend.step(wild)
+    assert np.all(np.abs(backend.last_torque) <= backend.robot.torque_limits + 1e-9)
+    assert np.any(np.isclose(np.abs(backend.last_torque), backend.robot.torque_limits))
+
+
+def test_proprioception_is_sane_when_standing():
+    backend = MujocoBackend(sample_instance(1))
+    proprio = backend.reset()
+    run(backend, 1.0)
+    proprio = backend.proprioception()
+    assert proprio.q.shape == (29,)
+    assert np.linalg.norm(proprio.accel) == pytest.approx(9.81, abs=0.5)  # gravity only
+    assert abs(proprio.imu_quat[0]) > 0.99  # upright
+    total = sum(proprio.foot_force.values())
+    assert total == pytest.approx(33.3 * 9.81, rel=0.15)
+
+
+def test_monitor_detects_scripted_fall():
+    backend = MujocoBackend(sample_instance(1))
+    backend.reset()
+    backend.push(np.array([60.0, 0.0, 0.0]), duration=0.1)
+    run(backend, 3.0)
+    kinds = [event.kind for event in backend.events]
+    assert "fall" in kinds
+
+
+def test_monitor_detects_scripted_drop():
+    backend = MujocoBackend(sample_instance(1))
+    backend.reset()
+    # Toss the top box up and away: it flies unsupported, as if dropped from a height.
+    backend.nudge_box("b1", np.array([0.0, 0.0, 6.0]) * 2.0, duration=0.05)
+    run(backend, 1.0)
+    drops = [event for event in backend.events if event.kind == "drop"]
+    assert drops and drops[0].detail.startswith("b1")
+
+
+def test_monitor_detects_scripted_collapse():
+    backend = MujocoBackend(sample_instance(1))
+    backend.reset()
+    instance = backend.instance
+    tower = instance.tower(instance.start_tower)
+    outward = np.array([math.cos(tower.yaw), math.sin(tower.yaw), 0.0])
+    backend.nudge_box("b2", 8.0 * outward, duration=0.05)  # knock the middle box out
+    run(backend, 3.0)
+    kinds = [event.kind for event in backend.events]
+    assert "collapse" in kinds
+    assert "fall" not in kinds
+
+
+def test_monitor_detects_hanoi_rule_violation_by_support():
+    backend = MujocoBackend(sample_instance(1))
+    backend.reset()
+    monitor = backend.monitor
+    monitor._rank = {"b1": 2, "b2": 1, "b3": 0}  # pretend sizes are reversed
+    monitor.check(backend.data)
+    assert any(event.kind == "rule_violation" for event in backend.events)
+
+
+def test_fresh_instance_is_perceived_as_the_hanoi_start():
+    instance = sample_instance(9)
+    start = instance.tower(instance.start_tower)
+    # Face the start tower, as the robot does when it looks for the boxes.
+    facing = instance.model_copy(update={"robot_start": (0.0, 0.0, math.atan2(start.y, start.x))})
+    backend = MujocoBackend(facing)
+    backend.reset()
+    perceived = symbolic_state_from_percept(backend.perceive())
+    assert perceived.state == SymbolicState.hanoi(3)
+
+
+def test_omniscient_perception_gives_the_hanoi_start_from_any_heading():
+    backend = MujocoBackend(sample_instance(4), perception=PerceptionConfig(omniscient=True))
+    backend.reset()
+    assert symbolic_state_from_percept(backend.percept).state == SymbolicState.hanoi(3)
+
+
+def test_perception_noise_is_seeded_and_observable():
+    def box_estimates(perception_seed):
+        instance = sample_instance(9)
+        start = instance.tower(instance.start_tower)
+        facing = instance.model_copy(
+            update={"robot_start": (0.0, 0.0, math.atan2(start.y, start.x))}
+        )
+        backend = MujocoBackend(facing, perception_seed=perception_seed)
+        backend.reset()
+        return [backend.perceive().boxes["b1"].pos.copy() for _ in range(20)]
+
+    first, again, other = box_estimates(1), box_estimates(1), box_estimates(2)
+    assert np.array_equal(np.array(first), np.array(again))
+    assert not np.array_equal(np.array(first), np.array(other))
+    assert np.std(np.array(first)[:, 0]) > 1e-4  # noisy, not exact
+
+
+def test_unknown_robot_and_missing_joint(tmp_path):
+    with pytest.raises(BadInputError, match="unknown robot 'atlas'"):
+        load_robot("atlas")
+    spec = (load_robot("g1").spec_dir / "g1.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        spec.replace("left_knee_joint", "left_knee_jnt").replace("mjcf: asset:", "mjcf: asset:")
+    )
+    with pytest.raises(BadInputError, match="joint 'left_knee_jnt' is not in the MJCF"):
+        load_robot(bad)
+    missing = tmp_path / "missing.yaml"
+    missing.write_text(spec.replace("asset:mujoco_menagerie/unitree_g1/g1.xml", "nowhere.xml"))
+    with pytest.raises(BadInputError, match="MJCF file not found"):
+        load_robot(missing)
