@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -72,10 +73,11 @@ class MujocoBackend:
         physics_dt: float = PHYSICS_DT,
         perception: PerceptionConfig | None = None,
         perception_seed: int | None = None,
+        spec_hook: Callable[[mujoco.MjSpec], None] | None = None,
     ):
         self.instance = instance
         self.robot = robot if isinstance(robot, RobotSpec) else load_robot(robot or instance.robot)
-        self.model, self.index = build_scene(instance, self.robot, physics_dt)
+        self.model, self.index = build_scene(instance, self.robot, physics_dt, spec_hook)
         self.data = mujoco.MjData(self.model)
         substeps = control_dt / physics_dt
         if abs(substeps - round(substeps)) > 1e-9 or substeps < 1:

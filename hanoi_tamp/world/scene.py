@@ -10,6 +10,7 @@ the floor and on each other.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -324,10 +325,19 @@ def _index(model: mujoco.MjModel, instance: HanoiInstance, robot: RobotSpec) -> 
 
 
 def build_scene(
-    instance: HanoiInstance, robot: RobotSpec, physics_dt: float = PHYSICS_DT
+    instance: HanoiInstance,
+    robot: RobotSpec,
+    physics_dt: float = PHYSICS_DT,
+    spec_hook: Callable[[mujoco.MjSpec], None] | None = None,
 ) -> tuple[mujoco.MjModel, SceneIndex]:
-    """Compile the scene of ``instance`` with ``robot``; dynamics randomization applied if set."""
-    model = build_spec(instance, robot, physics_dt).compile()
+    """Compile the scene of ``instance`` with ``robot``; dynamics randomization applied if set.
+
+    ``spec_hook`` may add props (a pedestal, obstacles) to the spec before it is compiled.
+    """
+    spec = build_spec(instance, robot, physics_dt)
+    if spec_hook is not None:
+        spec_hook(spec)
+    model = spec.compile()
     index = _index(model, instance, robot)
     if instance.dynamics is not None:
         apply_dynamics(model, instance.dynamics, index)
