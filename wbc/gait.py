@@ -1,0 +1,237 @@
+"""Stepping: phases, footsteps from the velocity directive, swing trajectories, DCM reference.
+
+The gait alternates single support (``single_support`` s) and double
+support (``double_support`` s).  Footsteps come from the commanded base
+velocity around the body centre; the divergent component of motion (DCM)
+reference is planned backwards over a short horizon of footsteps, with the
+virtual repellent point on the stance foot (Englsberger et al., 2015).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SIDE_SIGN = {"left": 1.0, "right": -1.0}
+OTHER = {"left": "right", "right": "left"}
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+@dataclass
+class FootPose:
+    xy: np.ndarray
+    yaw: float
+
+
+@dataclass
+class GaitConfig:
+    single_support: float = 0.40
+    double_support: float = 0.10
+    start_shift: float = 0.40  # weight shift before the first step
+    step_width: float = 0.24  # m between sole centres
+    min_width: float = 0.17
+    swing_height: float = 0.07
+    max_stride: float = 0.30  # m of body travel per step
+    max_turn: float = 0.35  # rad per step
+
+
+@dataclass
+class GaitState:
+    """What the controller needs from the gait this tick."""
+
+    stance: tuple[str, ...]
+    swing: str | None = None
+    swing_pos: np.ndarray | None = None
+    swing_vel: np.ndarray | None = None
+    swing_acc: np.ndarray | None = None
+    swing_yaw: float = 0.0
+    dcm_ref: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    dcm_ref_dot: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    support_center: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    phase: str = "stand"
+    touchdown: str | None = None  # foot that landed this tick
+    liftoff: str | None = None
+
+
+def min_jerk(t: float) -> tuple[float, float, float]:
+    """Position, velocity, acceleration of the 0→1 minimum-jerk profile at t ∈ [0, 1]."""
+    t = min(max(t, 0.0), 1.0)
+    return (
+        10 * t**3 - 15 * t**4 + 6 * t**5,
+        30 * t**2 - 60 * t**3 + 30 * t**4,
+        60 * t - 180 * t**2 + 120 * t**3,
+    )
+
+
+class Gait:
+    """Phase machine: stand → shift → (single support ↔ double support)* → stand."""
+
+    def __init__(self, config: GaitConfig | None = None):
+        self.config = config or GaitConfig()
+        self.feet: dict[str, FootPose] = {}
+        self.phase = "stand"
+        self.phase_time = 0.0
+        self.stance_side = "left"  # the foot carrying the body in single support
+        self.target: FootPose | None = None
+        self.lift_pose: FootPose | None = None
+        self.stopping = False
+
+    def reset(self, feet: dict[str, FootPose]) -> None:
+        self.feet = {side: FootPose(p.xy.copy(), p.yaw) for side, p in feet.items()}
+        self.phase, self.phase_time = "stand", 0.0
+
+    # --- footsteps ----------------------------------------------------------
+    def _center(self, side: str, pose: FootPose) -> np.ndarray:
+        return pose.xy - rot_z(pose.yaw) @ np.array(
+            [0.0, SIDE_SIGN[side] * self.config.step_width / 2]
+        )
+
+    def next_footstep(self, stance: str, pose: FootPose, velocity: np.ndarray) -> FootPose:
+        """Where the other foot lands after one step, for a base velocity (vx, vy, wz)."""
+        cfg = self.config
+        period = cfg.single_support + cfg.double_support
+        turn = float(np.clip(velocity[2] * period, -cfg.max_turn, cfg.max_turn))
+        travel = velocity[:2] * period
+        norm = np.linalg.norm(travel)
+        if norm > cfg.max_stride:
+            travel *= cfg.max_stride / norm
+        swing = OTHER[stance]
+        yaw = pose.yaw + turn
+        center = self._center(stance, pose) + rot_z(pose.yaw + turn / 2) @ travel
+        offset = rot_z(yaw) @ np.array([0.0, SIDE_SIGN[swing] * cfg.step_width / 2])
+        xy = center + offset
+        # Keep the feet apart sideways (in the stance foot's frame).
+        lateral = (rot_z(pose.yaw).T @ (xy - pose.xy))[1] * SIDE_SIGN[swing]
+        if lateral < cfg.min_width:
+            xy = xy + rot_z(pose.yaw) @ np.array(
+                [0.0, SIDE_SIGN[swing] * (cfg.min_width - lateral)]
+            )
+        return FootPose(xy, yaw)
+
+    # --- DCM ---------------------------------------------------------------
+    def _dcm(self, segments: list[tuple[np.ndarray, float]], omega: float):
+        """DCM reference and its rate now, for VRP segments [(point, remaining/duration)]."""
+        end = segments[-1][0]
+        for vrp, duration in reversed(segments[1:]):
+            end = vrp + np.exp(-omega * duration) * (end - vrp)
+        vrp, remaining = segments[0]
+        ref = vrp + np.exp(-omega * remaining) * (end - vrp)
+        return ref, omega * (ref - vrp)
+
+    def _support_center(self) -> np.ndarray:
+        return (self.feet["left"].xy + self.feet["right"].xy) / 2
+
+    # --- the phase machine -----------------------------------------------
+    def update(self, dt: float, velocity: np.ndarray, walk: bool, omega: float) -> GaitState:
+        cfg = self.config
+        self.phase_time += dt
+        touchdown = liftoff = None
+        if self.phase == "stand" and walk:
+            self.phase, self.phase_time, self.stopping = "shift", 0.0, False
+            # Step first with the foot on the side we move to (or the right one).
+            self.stance_side = "right" if velocity[1] > 0 or velocity[2] > 0 else "left"
+        if self.phase in ("single", "double", "shift") and not walk:
+            self.stopping = True
+        if self.phase == "shift" and self.phase_time >= cfg.start_shift:
+            self.phase, self.phase_time = "single", 0.0
+            liftoff = self._lift(velocity)
+        elif self.phase == "single" and self.phase_time >= cfg.single_support:
+            self.phase, self.phase_time = "double", 0.0
+            swing = OTHER[self.stance_side]
+            self.feet[swing] = self.target
+            touchdown = swing
+        elif self.phase == "double" and self.phase_time >= cfg.double_support:
+            self.stance_side = OTHER[self.stance_side]
+            if self.stopping and self._feet_together():
+                self.phase, self.phase_time = "stand", 0.0
+            else:
+                self.phase, self.phase_time = "single", 0.0
+                liftoff = self._lift(np.zeros(3) if self.stopping else velocity)
+        if self.phase == "single" and not self.stopping:
+            # Re-aim the swing foot at the latest command while it is in the air.
+            self.target = self.next_footstep(
+                self.stance_side, self.feet[self.stance_side], velocity
+            )
+        state = self._state(velocity, omega)
+        state.touchdown, state.liftoff = touchdown, liftoff
+        return state
+
+    def _feet_together(self) -> bool:
+        left, right = self.feet["left"], self.feet["right"]
+        rel = rot_z(left.yaw).T @ (right.xy - left.xy)
+        return abs(rel[0]) < 0.03 and abs(left.yaw - right.yaw) < 0.05
+
+    def _lift(self, velocity: np.ndarray) -> str:
+        stance = self.stance_side
+        self.lift_pose = self.feet[OTHER[stance]]
+        self.target = self.next_footstep(stance, self.feet[stance], velocity)
+        return OTHER[stance]
+
+    def _state(self, velocity: np.ndarray, omega: float) -> GaitState:
+        cfg = self.config
+        period = cfg.single_support + cfg.double_support
+        if self.phase == "stand":
+            center = self._support_center()
+            return GaitState(("left", "right"), dcm_ref=center, support_center=center)
+        # VRP segments: the current one, then the predicted footsteps.
+        stance = self.stance_side
+        plan_velocity = np.zeros(3) if self.stopping else velocity
+        if self.phase == "shift":
+            segments = [(self.feet[stance].xy, period)]
+            side, pose = stance, self.next_footstep(stance, self.feet[stance], plan_velocity)
+        elif self.phase == "single":
+            remaining = cfg.single_support - self.phase_time + cfg.double_support
+            segments = [(self.feet[stance].xy, remaining)]
+            side, pose = stance, self.target
+        else:  # double: the swing foot has landed and is the next stance foot
+            remaining = cfg.double_support - self.phase_time
+            segments = [(self.feet[stance].xy, remaining)]
+            side, pose = stance, self.feet[OTHER[stance]]
+        for _ in range(3):
+            side = OTHER[side]
+            segments.append((pose.xy, period))
+            pose = self.next_footstep(side, pose, plan_velocity)
+        if self.stopping:
+            # End between the feet once they are together.
+            segments.append(((segments[-1][0] + segments[-2][0]) / 2, period))
+        if self.phase == "shift":
+            # Move the DCM from between the feet to where the first step needs it, with a
+            # fixed virtual repellent point r: xi(t) = r + e^(w t) (xi_0 - r).
+            start_ref, _ = self._dcm(segments, omega)  # the DCM the first step starts from
+            start = self._support_center()
+            grow = np.exp(omega * cfg.start_shift)
+            vrp = (start_ref - grow * start) / (1 - grow)
+            ref = vrp + np.exp(omega * min(self.phase_time, cfg.start_shift)) * (start - vrp)
+            ref_dot = omega * (ref - vrp)
+        else:
+            ref, ref_dot = self._dcm(segments, omega)
+        state = GaitState(
+            ("left", "right") if self.phase in ("shift", "double") else (stance,),
+            dcm_ref=ref,
+            dcm_ref_dot=ref_dot,
+            support_center=self.feet[stance].xy,
+            phase=self.phase,
+        )
+        if self.phase == "single":
+            swing = OTHER[stance]
+            tau = self.phase_time / cfg.single_support
+            s, sd, sdd = min_jerk(tau)
+            start, goal = self.lift_pose, self.target
+            xy = start.xy + s * (goal.xy - start.xy)
+            vxy = sd * (goal.xy - start.xy) / cfg.single_support
+            axy = sdd * (goal.xy - start.xy) / cfg.single_support**2
+            h = cfg.swing_height
+            z = h * np.sin(np.pi * tau) ** 2
+            vz = h * np.pi * np.sin(2 * np.pi * tau) / cfg.single_support
+            az = h * 2 * np.pi**2 * np.cos(2 * np.pi * tau) / cfg.single_support**2
+            state.swing = swing
+            state.swing_pos = np.array([xy[0], xy[1], z])
+            state.swing_vel = np.array([vxy[0], vxy[1], vz])
+            state.swing_acc = np.array([axy[0], axy[1], az])
+            state.swing_yaw = start.yaw + s * (goal.yaw - start.yaw)
+        return state

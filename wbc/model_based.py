@@ -1,0 +1,350 @@
+"""The model-based whole-body controller: DCM walking, balance and posture through one TSID QP.
+
+Per tick: validate and smooth the directive; advance the gait (footsteps,
+swing trajectory, DCM reference); estimate the base from the IMU and the
+stance feet; choose a CoM acceleration from DCM feedback; solve the QP for
+accelerations, contact forces and torques; send torques as feed-forward
+with PD set-points on the predicted joint motion.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from wbc import tsid
+from wbc.controller import Diagnostics, WholeBodyController
+from wbc.directive import Directive, DirectiveLimits
+from wbc.estimator import BaseEstimator, yaw_of
+from wbc.gait import OTHER, FootPose, Gait, GaitConfig
+from wbc.robot_model import SIDES, RobotModel
+from wbc.signals import JointTargets, Proprioception
+
+log = logging.getLogger(__name__)
+GRAVITY = 9.81
+
+
+@dataclass
+class WBCConfig:
+    """Gains and weights; defaults tuned on the G1 (see benchmarks/wbc_bench.py)."""
+
+    dcm_gain: float = 2.5  # 1/s
+    com_integral: float = 0.5  # 1/s, rejects an unknown load's CoM shift
+    height_kp: float = 80.0
+    height_kd: float = 18.0
+    orient_kp: float = 100.0
+    orient_kd: float = 20.0
+    swing_kp: float = 600.0
+    swing_kd: float = 50.0
+    hand_kp: float = 150.0
+    hand_kd: float = 25.0
+    posture_kp: float = 60.0
+    posture_kd: float = 12.0
+    w_com: float = 20.0
+    w_height: float = 40.0
+    w_pelvis: float = 5.0
+    w_torso: float = 5.0
+    w_swing: float = 60.0
+    w_hand: float = 8.0
+    w_arm: float = 4.0
+    w_posture: float = 0.3
+    w_posture_legs: float = 0.02  # legs follow the tasks; posture only regularizes them
+    max_accel: float = 0.6  # m/s² ramp of the commanded base velocity
+    height_rate: float = 0.25  # m/s ramp of the base height
+    pitch_rate: float = 0.6  # rad/s ramp of the torso pitch
+    arm_rate: float = 2.0  # rad/s ramp of arm joint targets
+    hand_rate: float = 0.6  # m/s ramp of hand targets
+
+
+def orientation_error(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """Rotation vector (world) that turns ``actual`` into ``desired``."""
+    quat_d, quat_a, err = np.zeros(4), np.zeros(4), np.zeros(3)
+    mujoco.mju_mat2Quat(quat_d, desired.flatten())
+    mujoco.mju_mat2Quat(quat_a, actual.flatten())
+    mujoco.mju_subQuat(err, quat_d, quat_a)  # in actual's frame
+    return actual @ err
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    return rz @ ry @ rx
+
+
+class ModelBasedWBC(WholeBodyController):
+    """The shared controller for every skill.
+
+    Example::
+
+        wbc = ModelBasedWBC(load_robot("g1"))
+        targets = wbc.reset(backend.reset())
+        while True:
+            targets = wbc.step(backend.step(targets), Directive(velocity=(0.3, 0, 0), stand=False))
+    """
+
+    def __init__(
+        self,
+        robot_spec,
+        control_dt: float = 0.01,
+        config: WBCConfig | None = None,
+        gait: GaitConfig | None = None,
+    ):
+        self.spec = robot_spec
+        self.control_dt = control_dt
+        self.config = config or WBCConfig()
+        self.robot = RobotModel(robot_spec)
+        self.estimator = BaseEstimator(self.robot)
+        self.gait = Gait(gait)
+        self.kd = np.asarray(robot_spec.kd, dtype=float)
+        self.torque_limits = np.asarray(robot_spec.torque_limits, dtype=float)
+        self.nominal_q = np.asarray(robot_spec.standing_q, dtype=float)
+        self.actuated = self.robot.dof_adr
+        arms = [j for j in robot_spec.joints if j.group == "arms"]
+        ranges = {j.name: tuple(self.robot.joint_range[i]) for i, j in enumerate(robot_spec.joints)}
+        self._limits = DirectiveLimits(
+            base_height=(
+                0.68 * robot_spec.nominal_base_height,
+                robot_spec.nominal_base_height + 0.02,
+            ),
+            arm_joints={j.name: ranges[j.name] for j in arms},
+            arm_side={j.name: j.side for j in arms},
+        )
+        self._arm_index = {j.name: i for i, j in enumerate(robot_spec.joints) if j.group == "arms"}
+        self._arm_side_indices = {
+            side: [
+                i for i, j in enumerate(robot_spec.joints) if j.group == "arms" and j.side == side
+            ]
+            for side in SIDES
+        }
+        self._leg_indices = [i for i, j in enumerate(robot_spec.joints) if j.group == "legs"]
+        self._diag = Diagnostics()
+        self._last: JointTargets | None = None
+
+    @property
+    def limits(self) -> DirectiveLimits:
+        return self._limits
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        return self._diag
+
+    # --- episode ------------------------------------------------------------
+    def reset(self, proprio: Proprioception) -> JointTargets:
+        state = self.estimator.reset(proprio)
+        self.robot.kinematics(state.pos, state.quat, proprio.q)
+        feet = {}
+        for side in SIDES:
+            sole = self.robot.sole(side)
+            feet[side] = FootPose(
+                sole[:2].copy(), yaw_of(self.robot.rotation(self.robot.foot[side]))
+            )
+        self.gait.reset(feet)
+        self.base_height = float(state.pos[2])
+        self.nominal_height = self.base_height
+        self.height_ref = self.base_height
+        self.pitch_ref = 0.0
+        self.velocity_ref = np.zeros(3)
+        self.arm_ref = self.nominal_q.copy()
+        self.hand_ref: dict[str, np.ndarray] = {}
+        self.com_integral = np.zeros(2)
+        self.heading = float(np.mean([p.yaw for p in feet.values()]))
+        self._last = JointTargets(proprio.q.copy())
+        self._diag = Diagnostics(time=proprio.time, qp_status="reset")
+        return self._last
+
+    # --- directive smoothing ------------------------------------------------
+    def _smooth(self, directive: Directive) -> None:
+        cfg, dt = self.config, self.control_dt
+        target_v = directive.planar_velocity()
+        step = np.array([cfg.max_accel, cfg.max_accel, 2 * cfg.max_accel]) * dt
+        self.velocity_ref += np.clip(target_v - self.velocity_ref, -step, step)
+        height = directive.base_height if directive.base_height is not None else self.nominal_height
+        self.height_ref += np.clip(
+            height - self.height_ref, -cfg.height_rate * dt, cfg.height_rate * dt
+        )
+        pitch = directive.base_pitch if directive.base_pitch is not None else 0.0
+        self.pitch_ref += np.clip(pitch - self.pitch_ref, -cfg.pitch_rate * dt, cfg.pitch_rate * dt)
+        arm_goal = self.nominal_q.copy()
+        for name, value in directive.arm_joints.items():
+            arm_goal[self._arm_index[name]] = value
+        self.arm_ref += np.clip(arm_goal - self.arm_ref, -cfg.arm_rate * dt, cfg.arm_rate * dt)
+        for side, target in directive.hands.items():
+            goal = np.asarray(target, dtype=float)
+            current = self.hand_ref.get(side)
+            if current is None:
+                current = self._hand_in_base(side)
+            self.hand_ref[side] = current + np.clip(
+                goal - current, -cfg.hand_rate * dt, cfg.hand_rate * dt
+            )
+        for side in list(self.hand_ref):
+            if side not in directive.hands:
+                del self.hand_ref[side]
+
+    def _heading_rotation(self) -> np.ndarray:
+        c, s = np.cos(self.heading), np.sin(self.heading)
+        return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+    def _hand_in_base(self, side: str) -> np.ndarray:
+        base = self.estimator.state.pos
+        return self._heading_rotation().T @ (self.robot.hand_point(side) - base)
+
+    # --- the tick -----------------------------------------------------------
+    def step(self, proprio: Proprioception, directive: Directive) -> JointTargets:
+        directive.validate(self._limits)
+        cfg, dt, robot = self.config, self.control_dt, self.robot
+        self._smooth(directive)
+        walk = not directive.stand and directive.velocity is not None
+        com_height = max(self.robot.com()[2], 0.3) if self.estimator.state is not None else 0.65
+        omega = np.sqrt(GRAVITY / com_height)
+        gait = self.gait.update(dt, self.velocity_ref, walk, omega)
+        if gait.liftoff:
+            self.estimator.lift(gait.liftoff)
+        state = self.estimator.update(proprio, gait.stance)
+        robot.set_state(state.pos, state.quat, state.vel, state.omega_local, proprio.q, proprio.qd)
+        if gait.touchdown:
+            self.estimator.touchdown(gait.touchdown, robot.sole(gait.touchdown))
+            pose = self.gait.feet[gait.touchdown]
+            pose.xy = robot.sole(gait.touchdown)[:2].copy()
+        v = robot.data.qvel.copy()
+        feet_yaw = [yaw_of(robot.rotation(robot.foot[s])) for s in SIDES]
+        self.heading = float(np.arctan2(np.sin(feet_yaw).sum(), np.cos(feet_yaw).sum()))
+
+        tasks: list[tsid.Task] = []
+        # CoM: DCM feedback picks the ZMP, the LIPM gives the acceleration.
+        J_com = robot.com_jacobian()
+        com = robot.com()
+        com_vel = J_com @ v
+        dcm = com[:2] + com_vel[:2] / omega
+        dcm_error = dcm - gait.dcm_ref
+        self.com_integral += cfg.com_integral * dcm_error * dt
+        self.com_integral = np.clip(self.com_integral, -0.05, 0.05)
+        zmp = (
+            gait.dcm_ref
+            - gait.dcm_ref_dot / omega
+            + (1 + cfg.dcm_gain / omega) * dcm_error
+            + self.com_integral
+        )
+        zmp = self._clip_to_support(zmp, gait.stance)
+        com_acc = omega**2 * (com[:2] - zmp)
+        tasks.append(tsid.Task("com", J_com[:2], com_acc, cfg.w_com))
+        # Base height.
+        J_base = robot.jacobian(robot.base)
+        base_z = state.pos[2]
+        height_acc = cfg.height_kp * (self.height_ref - base_z) - cfg.height_kd * state.vel[2]
+        tasks.append(tsid.Task("height", J_base[2:3], np.array([height_acc]), cfg.w_height))
+        # Pelvis upright along the heading; torso pitched as asked.
+        for name, body, pitch, weight in (
+            ("pelvis", robot.base, 0.0, cfg.w_pelvis),
+            ("torso", robot.torso, self.pitch_ref, cfg.w_torso),
+        ):
+            J = robot.jacobian(body)[3:]
+            err = orientation_error(rpy_matrix(0.0, pitch, self.heading), robot.rotation(body))
+            acc = cfg.orient_kp * err - cfg.orient_kd * (J @ v)
+            tasks.append(tsid.Task(name, J, acc, weight))
+        # Swing foot.
+        contacts: list[tsid.Contact] = []
+        for side in gait.stance:
+            J6 = robot.jacobian(robot.foot[side], robot.sole_offset[side])
+            corners = [robot.jacobian(robot.foot[side], p)[:3] for p in robot.sole_points[side]]
+            contacts.append(tsid.Contact(side, J6, J6 @ v, corners))
+        if gait.swing is not None:
+            side = gait.swing
+            J6 = robot.jacobian(robot.foot[side], robot.sole_offset[side])
+            pos = robot.sole(side)
+            vel6 = J6 @ v
+            acc_lin = (
+                gait.swing_acc
+                + cfg.swing_kp * (gait.swing_pos - pos)
+                + cfg.swing_kd * (gait.swing_vel - vel6[:3])
+            )
+            err = orientation_error(
+                rpy_matrix(0, 0, gait.swing_yaw), robot.rotation(robot.foot[side])
+            )
+            acc_ang = cfg.swing_kp * err - cfg.swing_kd * vel6[3:]
+            tasks.append(tsid.Task("swing", J6, np.concatenate([acc_lin, acc_ang]), cfg.w_swing))
+        # Hands in the base (heading) frame, else arm joints.
+        heading_rot = self._heading_rotation()
+        hand_sides = set(self.hand_ref)
+        for side, target in self.hand_ref.items():
+            J = robot.jacobian(robot.hand[side], robot.hand_offset[side])[:3]
+            goal = state.pos + heading_rot @ target
+            acc = cfg.hand_kp * (goal - robot.hand_point(side)) - cfg.hand_kd * (J @ v)
+            tasks.append(tsid.Task(f"hand_{side}", J, acc, cfg.w_hand))
+        nv, nj = robot.nv, robot.nj
+        posture_acc = cfg.posture_kp * (self.arm_ref - proprio.q) - cfg.posture_kd * proprio.qd
+        J_post = np.zeros((nj, nv))
+        J_post[np.arange(nj), self.actuated] = 1.0
+        weights = np.full(nj, cfg.w_posture)
+        weights[self._leg_indices] = cfg.w_posture_legs
+        for side in SIDES:
+            if side not in hand_sides:
+                weights[self._arm_side_indices[side]] = cfg.w_arm
+        tasks.append(
+            tsid.Task(
+                "posture", J_post * np.sqrt(weights)[:, None], posture_acc * np.sqrt(weights), 1.0
+            )
+        )
+
+        solution = tsid.solve(
+            robot.M, robot.bias, self.actuated, tasks, contacts, self.torque_limits
+        )
+        diag = Diagnostics(
+            time=proprio.time,
+            support=self._support_name(gait),
+            dcm_error=float(np.linalg.norm(dcm_error)),
+            com_error=float(np.linalg.norm(com[:2] - gait.dcm_ref)),
+            base_height=float(base_z),
+            base_velocity=state.vel.copy(),
+        )
+        if solution is None:
+            diag.qp_status, diag.fallback = "infeasible: holding the last targets", True
+            self._diag = diag
+            log.warning("WBC QP failed at t=%.2f; holding the last targets", proprio.time)
+            return self._last
+        diag.qp_status, diag.solve_ms = solution.status, solution.solve_ms
+        diag.tracking = {"dcm": diag.dcm_error, "height": abs(self.height_ref - base_z)}
+        self._diag = diag
+        qdd = solution.qdd[self.actuated]
+        half = dt / 2
+        targets = JointTargets(
+            q=proprio.q + proprio.qd * half + 0.5 * qdd * half**2,
+            qd=proprio.qd + qdd * half,
+            tau_ff=solution.tau,
+        )
+        self._last = targets
+        return targets
+
+    def _support_name(self, gait) -> str:
+        return "double" if len(gait.stance) == 2 else gait.stance[0]
+
+    def _clip_to_support(self, zmp: np.ndarray, stance: tuple[str, ...]) -> np.ndarray:
+        """Keep the ZMP inside the (slightly shrunk) convex hull of the stance soles."""
+        robot = self.robot
+        points = []
+        for side in stance:
+            for corner in robot.sole_points[side]:
+                shrunk = corner.copy()
+                shrunk[:2] *= 0.85
+                points.append(robot.point(robot.foot[side], shrunk)[:2])
+        points = np.array(points)
+        # Axis-aligned clipping in the heading frame is enough for a foot or two feet side by side.
+        rot = self._heading_rotation()[:2, :2]
+        local = (points - points.mean(0)) @ rot
+        z = (zmp - points.mean(0)) @ rot
+        z = np.clip(z, local.min(0), local.max(0))
+        return points.mean(0) + rot @ z
+
+
+__all__ = ["ModelBasedWBC", "WBCConfig", "OTHER"]
