@@ -36,8 +36,13 @@ class GaitConfig:
     step_width: float = 0.24  # m between sole centres
     min_width: float = 0.17
     swing_height: float = 0.07
+    travel_delay: float = 0.0  # share of single support spent lifting before travelling
     max_stride: float = 0.30  # m of body travel per step
     max_turn: float = 0.35  # rad per step
+    step_adjust: float = 1.0  # share of the predicted DCM error at touchdown added to a step
+    max_adjust: float = 0.15  # m
+    step_adjust: float = 1.0  # share of the predicted DCM error at touchdown added to a step
+    max_adjust: float = 0.15  # m
 
 
 @dataclass
@@ -127,7 +132,15 @@ class Gait:
         return (self.feet["left"].xy + self.feet["right"].xy) / 2
 
     # --- the phase machine -----------------------------------------------
-    def update(self, dt: float, velocity: np.ndarray, walk: bool, omega: float) -> GaitState:
+    def update(
+        self,
+        dt: float,
+        velocity: np.ndarray,
+        walk: bool,
+        omega: float,
+        dcm_error: np.ndarray | None = None,
+    ) -> GaitState:
+        """Advance the phase machine; ``dcm_error`` (measured − planned) moves the next step."""
         cfg = self.config
         self.phase_time += dt
         touchdown = liftoff = None
@@ -152,11 +165,21 @@ class Gait:
             else:
                 self.phase, self.phase_time = "single", 0.0
                 liftoff = self._lift(np.zeros(3) if self.stopping else velocity)
-        if self.phase == "single" and not self.stopping:
-            # Re-aim the swing foot at the latest command while it is in the air.
-            self.target = self.next_footstep(
-                self.stance_side, self.feet[self.stance_side], velocity
+        if self.phase == "single":
+            # Re-aim the swing foot at the latest command while it is in the air, and step
+            # where the measured DCM will be at touchdown (capture-point step adjustment).
+            step_velocity = np.zeros(3) if self.stopping else velocity
+            target = self.next_footstep(
+                self.stance_side, self.feet[self.stance_side], step_velocity
             )
+            if dcm_error is not None:
+                remaining = max(cfg.single_support - self.phase_time, 0.0)
+                shift = cfg.step_adjust * dcm_error * np.exp(omega * remaining)
+                norm = np.linalg.norm(shift)
+                if norm > cfg.max_adjust:
+                    shift *= cfg.max_adjust / norm
+                target.xy = target.xy + shift
+            self.target = target
         state = self._state(velocity, omega)
         state.touchdown, state.liftoff = touchdown, liftoff
         return state
@@ -219,16 +242,20 @@ class Gait:
         )
         if self.phase == "single":
             swing = OTHER[stance]
-            tau = self.phase_time / cfg.single_support
-            s, sd, sdd = min_jerk(tau)
+            duration = cfg.single_support
+            tau = self.phase_time / duration
+            # Lift first, then travel: the foot moves sideways/forwards only once it is
+            # clear of the floor (a trailing toe that drags trips the robot).
+            window = 1.0 - 2 * cfg.travel_delay
+            s, sd, sdd = min_jerk((tau - cfg.travel_delay) / window)
             start, goal = self.lift_pose, self.target
             xy = start.xy + s * (goal.xy - start.xy)
-            vxy = sd * (goal.xy - start.xy) / cfg.single_support
-            axy = sdd * (goal.xy - start.xy) / cfg.single_support**2
+            vxy = sd * (goal.xy - start.xy) / (duration * window)
+            axy = sdd * (goal.xy - start.xy) / (duration * window) ** 2
             h = cfg.swing_height
             z = h * np.sin(np.pi * tau) ** 2
-            vz = h * np.pi * np.sin(2 * np.pi * tau) / cfg.single_support
-            az = h * 2 * np.pi**2 * np.cos(2 * np.pi * tau) / cfg.single_support**2
+            vz = h * np.pi * np.sin(2 * np.pi * tau) / duration
+            az = h * 2 * np.pi**2 * np.cos(2 * np.pi * tau) / duration**2
             state.swing = swing
             state.swing_pos = np.array([xy[0], xy[1], z])
             state.swing_vel = np.array([vxy[0], vxy[1], vz])

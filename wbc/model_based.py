@@ -31,7 +31,7 @@ GRAVITY = 9.81
 class WBCConfig:
     """Gains and weights; defaults tuned on the G1 (see benchmarks/wbc_bench.py)."""
 
-    dcm_gain: float = 2.5  # 1/s
+    dcm_gain: float = 6.0  # 1/s; lower gains let stepping drift sideways within 10 s
     com_integral: float = 0.5  # 1/s, rejects an unknown load's CoM shift
     height_kp: float = 80.0
     height_kd: float = 18.0
@@ -51,6 +51,10 @@ class WBCConfig:
     w_hand: float = 8.0
     w_arm: float = 4.0
     w_posture: float = 0.3
+    qdd_regularization: float = 1e-4
+    swing_position_control: bool = True
+    reference_leak: float = 1.0  # 1: references re-based on the measurement every tick
+    damping_compensation: float = 1.0  # share of the spec's nominal joint damping fed forward
     w_posture_legs: float = 0.02  # legs follow the tasks; posture only regularizes them
     max_accel: float = 0.6  # m/s² ramp of the commanded base velocity
     height_rate: float = 0.25  # m/s ramp of the base height
@@ -108,6 +112,7 @@ class ModelBasedWBC(WholeBodyController):
         self.estimator = BaseEstimator(self.robot)
         self.gait = Gait(gait)
         self.kd = np.asarray(robot_spec.kd, dtype=float)
+        self.joint_damping = np.array([j.damping for j in robot_spec.joints])
         self.torque_limits = np.asarray(robot_spec.torque_limits, dtype=float)
         self.nominal_q = np.asarray(robot_spec.standing_q, dtype=float)
         self.actuated = self.robot.dof_adr
@@ -129,6 +134,20 @@ class ModelBasedWBC(WholeBodyController):
             for side in SIDES
         }
         self._leg_indices = [i for i, j in enumerate(robot_spec.joints) if j.group == "legs"]
+        arm_dofs = self.robot.dof_adr[
+            [i for i, j in enumerate(robot_spec.joints) if j.group == "arms"]
+        ]
+        self._balance_mask = np.ones(self.robot.nv)
+        self._balance_mask[arm_dofs] = 0.0
+        self._reach_mask = np.zeros(self.robot.nv)
+        reach = [i for i, j in enumerate(robot_spec.joints) if j.group in ("arms", "waist")]
+        self._reach_mask[self.robot.dof_adr[reach]] = 1.0
+        self._leg_side_indices = {
+            side: np.array(
+                [i for i, j in enumerate(robot_spec.joints) if j.group == "legs" and j.side == side]
+            )
+            for side in SIDES
+        }
         self._diag = Diagnostics()
         self._last: JointTargets | None = None
 
@@ -159,8 +178,12 @@ class ModelBasedWBC(WholeBodyController):
         self.arm_ref = self.nominal_q.copy()
         self.hand_ref: dict[str, np.ndarray] = {}
         self.com_integral = np.zeros(2)
+        self._dcm_error = np.zeros(2)
+        self._jacobians: dict[str, np.ndarray] = {}
         self.heading = float(np.mean([p.yaw for p in feet.values()]))
         self._last = JointTargets(proprio.q.copy())
+        self.q_ref = proprio.q.copy()
+        self.qd_ref = proprio.qd.copy()
         self._diag = Diagnostics(time=proprio.time, qp_status="reset")
         return self._last
 
@@ -208,7 +231,7 @@ class ModelBasedWBC(WholeBodyController):
         walk = not directive.stand and directive.velocity is not None
         com_height = max(self.robot.com()[2], 0.3) if self.estimator.state is not None else 0.65
         omega = np.sqrt(GRAVITY / com_height)
-        gait = self.gait.update(dt, self.velocity_ref, walk, omega)
+        gait = self.gait.update(dt, self.velocity_ref, walk, omega, self._dcm_error)
         if gait.liftoff:
             self.estimator.lift(gait.liftoff)
         state = self.estimator.update(proprio, gait.stance)
@@ -228,6 +251,7 @@ class ModelBasedWBC(WholeBodyController):
         com_vel = J_com @ v
         dcm = com[:2] + com_vel[:2] / omega
         dcm_error = dcm - gait.dcm_ref
+        self._dcm_error = dcm_error
         self.com_integral += cfg.com_integral * dcm_error * dt
         self.com_integral = np.clip(self.com_integral, -0.05, 0.05)
         zmp = (
@@ -237,8 +261,9 @@ class ModelBasedWBC(WholeBodyController):
             + self.com_integral
         )
         zmp = self._clip_to_support(zmp, gait.stance)
-        com_acc = omega**2 * (com[:2] - zmp)
-        tasks.append(tsid.Task("com", J_com[:2], com_acc, cfg.w_com))
+        com_acc = omega**2 * (com[:2] - zmp) - self._drift("com", J_com, v)[:2]
+        # Arms are for manipulation: the CoM is moved with the legs and the base.
+        tasks.append(tsid.Task("com", J_com[:2] * self._balance_mask, com_acc, cfg.w_com))
         # Base height.
         J_base = robot.jacobian(robot.base)
         base_z = state.pos[2]
@@ -251,14 +276,16 @@ class ModelBasedWBC(WholeBodyController):
         ):
             J = robot.jacobian(body)[3:]
             err = orientation_error(rpy_matrix(0.0, pitch, self.heading), robot.rotation(body))
-            acc = cfg.orient_kp * err - cfg.orient_kd * (J @ v)
+            acc = cfg.orient_kp * err - cfg.orient_kd * (J @ v) - self._drift(name, J, v)
             tasks.append(tsid.Task(name, J, acc, weight))
         # Swing foot.
         contacts: list[tsid.Contact] = []
         for side in gait.stance:
             J6 = robot.jacobian(robot.foot[side], robot.sole_offset[side])
             corners = [robot.jacobian(robot.foot[side], p)[:3] for p in robot.sole_points[side]]
-            contacts.append(tsid.Contact(side, J6, J6 @ v, corners))
+            # The contact rows ask J qdd = -damping * J v; fold J̇ v into the velocity term.
+            drift = self._drift(f"foot_{side}", J6, v)
+            contacts.append(tsid.Contact(side, J6, J6 @ v + drift / 20.0, corners))
         if gait.swing is not None:
             side = gait.swing
             J6 = robot.jacobian(robot.foot[side], robot.sole_offset[side])
@@ -273,14 +300,21 @@ class ModelBasedWBC(WholeBodyController):
                 rpy_matrix(0, 0, gait.swing_yaw), robot.rotation(robot.foot[side])
             )
             acc_ang = cfg.swing_kp * err - cfg.swing_kd * vel6[3:]
-            tasks.append(tsid.Task("swing", J6, np.concatenate([acc_lin, acc_ang]), cfg.w_swing))
+            self._swing_debug = (gait.swing_pos - pos, err, vel6)
+            acc6 = np.concatenate([acc_lin, acc_ang]) - self._drift(f"foot_{side}", J6, v)
+            tasks.append(tsid.Task("swing", J6, acc6, cfg.w_swing))
+            swing_ik = self._swing_leg_ik(side, J6, gait, dt)
+        else:
+            swing_ik = None
         # Hands in the base (heading) frame, else arm joints.
         heading_rot = self._heading_rotation()
         hand_sides = set(self.hand_ref)
         for side, target in self.hand_ref.items():
-            J = robot.jacobian(robot.hand[side], robot.hand_offset[side])[:3]
+            J_full = robot.jacobian(robot.hand[side], robot.hand_offset[side])[:3]
             goal = state.pos + heading_rot @ target
-            acc = cfg.hand_kp * (goal - robot.hand_point(side)) - cfg.hand_kd * (J @ v)
+            acc = cfg.hand_kp * (goal - robot.hand_point(side)) - cfg.hand_kd * (J_full @ v)
+            # Hands move with the arms and the waist only; legs and base keep balancing.
+            J = J_full * self._reach_mask
             tasks.append(tsid.Task(f"hand_{side}", J, acc, cfg.w_hand))
         nv, nj = robot.nv, robot.nj
         posture_acc = cfg.posture_kp * (self.arm_ref - proprio.q) - cfg.posture_kd * proprio.qd
@@ -298,7 +332,13 @@ class ModelBasedWBC(WholeBodyController):
         )
 
         solution = tsid.solve(
-            robot.M, robot.bias, self.actuated, tasks, contacts, self.torque_limits
+            robot.M,
+            robot.bias,
+            self.actuated,
+            tasks,
+            contacts,
+            self.torque_limits,
+            regularization=cfg.qdd_regularization,
         )
         diag = Diagnostics(
             time=proprio.time,
@@ -317,14 +357,64 @@ class ModelBasedWBC(WholeBodyController):
         diag.tracking = {"dcm": diag.dcm_error, "height": abs(self.height_ref - base_z)}
         self._diag = diag
         qdd = solution.qdd[self.actuated]
+        # Joint references integrate the planned accelerations and leak towards the
+        # measurement, so the servos correct what the model misses (friction, damping,
+        # light links) without fighting the feed-forward torques.
+        leak = cfg.reference_leak
+        self.q_ref = (1 - leak) * self.q_ref + leak * proprio.q
+        self.qd_ref = (1 - leak) * self.qd_ref + leak * proprio.qd
         half = dt / 2
         targets = JointTargets(
-            q=proprio.q + proprio.qd * half + 0.5 * qdd * half**2,
-            qd=proprio.qd + qdd * half,
-            tau_ff=solution.tau,
+            q=self.q_ref + self.qd_ref * half + 0.5 * qdd * half**2,
+            qd=self.qd_ref + qdd * half,
+            tau_ff=solution.tau + cfg.damping_compensation * self.joint_damping * proprio.qd,
         )
+        for side in SIDES:
+            if side not in hand_sides:
+                # Arms given joint targets (or left to the nominal posture) are held by their
+                # servos: joint friction is comparable to the small torques arms need.
+                arm = self._arm_side_indices[side]
+                targets.q[arm] = self.arm_ref[arm]
+                targets.qd[arm] = 0.0
+        if swing_ik is not None and cfg.swing_position_control:
+            # The swing leg is light and fast: its servos track the foot trajectory
+            # kinematically at the physics rate, the QP torques only feed forward.
+            joints, q_goal, qd_goal = swing_ik
+            targets.q[joints] = q_goal
+            targets.qd[joints] = qd_goal
+        self.q_ref = self.q_ref + self.qd_ref * dt + 0.5 * qdd * dt**2
+        self.qd_ref = self.qd_ref + qdd * dt
         self._last = targets
         return targets
+
+    def _swing_leg_ik(self, side: str, J6: np.ndarray, gait, dt: float):
+        """Joint targets that put the swing foot on its trajectory half a tick ahead."""
+        robot = self.robot
+        joints = self._leg_side_indices[side]
+        dofs = self.actuated[joints]
+        lead = dt / 2
+        pos_goal = gait.swing_pos + gait.swing_vel * lead
+        err_pos = pos_goal - robot.sole(side)
+        err_rot = orientation_error(
+            rpy_matrix(0.0, 0.0, gait.swing_yaw), robot.rotation(robot.foot[side])
+        )
+        J = J6[:, dofs]
+        damping = 1e-4 * np.eye(6)
+        delta = np.linalg.solve(J.T @ J + damping, J.T @ np.concatenate([err_pos, err_rot]))
+        vel_goal = np.concatenate([gait.swing_vel, np.zeros(3)])
+        # Joint velocities for the foot velocity, relative to the (estimated) moving base.
+        base_part = J6[:, :6] @ self.robot.data.qvel[:6]
+        qd_goal = np.linalg.solve(J.T @ J + damping, J.T @ (vel_goal - base_part))
+        q_now = self.robot.data.qpos[robot.qpos_adr[joints]]
+        return joints, q_now + np.clip(delta, -0.2, 0.2), qd_goal
+
+    def _drift(self, name: str, jacobian: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """J̇·v by finite differences of the Jacobian between ticks (zero on the first)."""
+        previous = self._jacobians.get(name)
+        self._jacobians[name] = jacobian
+        if previous is None or previous.shape != jacobian.shape:
+            return np.zeros(jacobian.shape[0])
+        return (jacobian - previous) @ v / self.control_dt
 
     def _support_name(self, gait) -> str:
         return "double" if len(gait.stance) == 2 else gait.stance[0]

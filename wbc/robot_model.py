@@ -18,6 +18,8 @@ SIDES = ("left", "right")
 class RobotModel:
     """Forward kinematics and dynamics at an estimated state, in the controller's frame."""
 
+    SOLE_MARGIN = 1.0  # share of the sole's half-length/width the controller may use
+
     def __init__(self, spec):
         self.spec = spec
         self.model = mujoco.MjModel.from_xml_path(str(spec.mjcf_path()))
@@ -70,7 +72,18 @@ class RobotModel:
         z = lows[:, 2].min()
         x0, x1 = lows[:, 0].min(), lows[:, 0].max()
         y0, y1 = lows[:, 1].min(), lows[:, 1].max()
-        return np.array([[x0, y0, z], [x0, y1, z], [x1, y0, z], [x1, y1, z]])
+        # The controller may press only inside a margin of the real sole: a centre of
+        # pressure on the very edge tips the foot at the slightest model error.
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        hx, hy = (x1 - x0) / 2 * self.SOLE_MARGIN, (y1 - y0) / 2 * self.SOLE_MARGIN
+        return np.array(
+            [
+                [cx - hx, cy - hy, z],
+                [cx - hx, cy + hy, z],
+                [cx + hx, cy - hy, z],
+                [cx + hx, cy + hy, z],
+            ]
+        )
 
     # --- state ------------------------------------------------------------
     def set_state(self, base_pos, base_quat, base_vel_world, base_omega_local, q, qd) -> None:

@@ -7,7 +7,8 @@ from collections.abc import Iterator
 
 import typer
 
-from hanoi_tamp.errors import HanoiTampError
+from hanoi_tamp.errors import BadInputError, HanoiTampError
+from wbc.errors import WBCInputError
 
 EXIT_CODES_HELP = (
     "Exit codes: 0 success, 2 bad input (files, options, planner names), "
@@ -23,3 +24,6 @@ def user_errors() -> Iterator[None]:
     except HanoiTampError as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(error.exit_code) from None
+    except WBCInputError as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(BadInputError.exit_code) from None

@@ -7,7 +7,7 @@ import logging
 import typer
 
 from hanoi_tamp import __version__
-from hanoi_tamp.cli import plan_commands, world_commands
+from hanoi_tamp.cli import plan_commands, wbc_commands, world_commands
 
 app = typer.Typer(
     name="hanoi-tamp",
@@ -18,6 +18,7 @@ app = typer.Typer(
 )
 plan_commands.register(app)
 world_commands.register(app)
+wbc_commands.register(app)
 
 
 def _version(value: bool) -> None:

@@ -70,7 +70,9 @@ class VideoRecorder:
         if data.time + 1e-9 >= self._next_time:
             self._writer.append_data(self.renderer.frame(data))
             self.frames += 1
-            self._next_time = data.time + 1.0 / self.fps
+            # Advance by whole frame periods, so playback speed matches simulated time.
+            while self._next_time <= data.time + 1e-9:
+                self._next_time += 1.0 / self.fps
 
     def close(self) -> None:
         self._writer.close()

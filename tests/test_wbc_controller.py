@@ -1,0 +1,98 @@
+"""The model-based WBC on the MuJoCo G1: masking rules, the fallback path, short episodes."""
+
+import numpy as np
+import pytest
+
+from hanoi_tamp.backends.mujoco_backend import MujocoBackend
+from hanoi_tamp.world.instance import sample_instance
+from wbc import tsid
+from wbc.directive import Directive
+from wbc.model_based import ModelBasedWBC
+
+
+@pytest.fixture
+def rig():
+    backend = MujocoBackend(sample_instance(0))
+    controller = ModelBasedWBC(backend.robot, backend.control_dt)
+    proprio = backend.reset()
+    controller.reset(proprio)
+    return backend, controller, proprio
+
+
+def run(backend, controller, proprio, directive, seconds):
+    for _ in range(int(round(seconds / backend.control_dt))):
+        proprio = backend.step(controller.step(proprio, directive))
+        if backend.events:
+            break
+    return proprio
+
+
+def pelvis(backend):
+    return backend.data.xpos[backend.index.base_body]
+
+
+def test_standing_holds_nominal_height_when_height_is_masked_off(rig):
+    backend, controller, proprio = rig
+    start = pelvis(backend).copy()
+    run(backend, controller, proprio, Directive(), 3.0)
+    assert backend.events == []
+    assert pelvis(backend)[2] == pytest.approx(start[2], abs=0.01)
+    assert np.linalg.norm(pelvis(backend)[:2] - start[:2]) < 0.03
+    assert controller.diagnostics.qp_status == "solved"
+
+
+def test_squat_follows_the_base_height_directive(rig):
+    backend, controller, proprio = rig
+    proprio = run(backend, controller, proprio, Directive(base_height=0.56, base_pitch=0.2), 3.0)
+    assert pelvis(backend)[2] == pytest.approx(0.56, abs=0.02)
+    run(backend, controller, proprio, Directive(), 3.0)
+    assert backend.events == []
+    assert pelvis(backend)[2] > 0.74
+
+
+def test_hand_positions_are_obeyed_and_arms_return_when_masked(rig):
+    backend, controller, proprio = rig
+    target = (0.30, 0.15, 0.05)
+    proprio = run(backend, controller, proprio, Directive(hands={"left": target}), 3.0)
+    assert backend.events == []
+    assert np.linalg.norm(controller._hand_in_base("left") - target) < 0.05
+    # The right arm was left to the controller: it keeps the nominal posture.
+    right = backend.robot.joint_indices("arms", "right")
+    assert np.abs(proprio.q[right] - backend.robot.standing_q[right]).max() < 0.1
+
+
+def test_arm_joint_targets_are_obeyed(rig):
+    backend, controller, proprio = rig
+    joint = "left_elbow_joint"
+    index = backend.robot.joint_names.index(joint)
+    proprio = run(backend, controller, proprio, Directive(arm_joints={joint: 0.6}), 2.0)
+    assert proprio.q[index] == pytest.approx(0.6, abs=0.08)
+
+
+def test_failed_qp_falls_back_to_the_last_targets(rig, monkeypatch):
+    backend, controller, proprio = rig
+    good = controller.step(proprio, Directive())
+    monkeypatch.setattr(tsid, "solve", lambda *args, **kwargs: None)
+    held = controller.step(backend.step(good), Directive())
+    assert held is good
+    assert controller.diagnostics.fallback
+    assert "infeasible" in controller.diagnostics.qp_status
+
+
+def test_invalid_directive_is_refused_before_anything_moves(rig):
+    _, controller, proprio = rig
+    from wbc.errors import DirectiveError
+
+    with pytest.raises(DirectiveError, match="vx = 3.0 is out of range"):
+        controller.step(proprio, Directive(velocity=(3.0, 0.0, 0.0), stand=False))
+
+
+def test_stepping_in_place_and_walking_slowly(rig):
+    backend, controller, proprio = rig
+    start = pelvis(backend).copy()
+    proprio = run(backend, controller, proprio, Directive(velocity=(0, 0, 0), stand=False), 4.0)
+    assert backend.events == []
+    assert np.linalg.norm(pelvis(backend)[:2] - start[:2]) < 0.1
+    run(backend, controller, proprio, Directive(velocity=(0.2, 0, 0), stand=False), 6.0)
+    assert backend.events == []
+    assert pelvis(backend)[0] - start[0] > 0.6
