@@ -38,7 +38,7 @@ class GaitConfig:
     swing_height: float = 0.07
     travel_delay: float = 0.0  # share of single support spent lifting before travelling
     max_stride: float = 0.30  # m of body travel per step
-    max_turn: float = 0.35  # rad per step
+    max_turn: float = 0.55  # rad per step
     step_adjust: float = 1.0  # share of the predicted DCM error at touchdown added to a step
     max_adjust: float = 0.15  # m
     step_adjust: float = 1.0  # share of the predicted DCM error at touchdown added to a step

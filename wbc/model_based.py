@@ -53,6 +53,8 @@ class WBCConfig:
     w_posture: float = 0.3
     qdd_regularization: float = 1e-4
     swing_position_control: bool = True
+    latency_compensation: float = 0.003  # s of look-ahead; more helps under 2-4 ms delay but
+    # destabilizes without any (measured: 5 ms falls within 5 s on nominal dynamics)
     reference_leak: float = 1.0  # 1: references re-based on the measurement every tick
     damping_compensation: float = 1.0  # share of the spec's nominal joint damping fed forward
     w_posture_legs: float = 0.02  # legs follow the tasks; posture only regularizes them
@@ -179,6 +181,7 @@ class ModelBasedWBC(WholeBodyController):
         self.hand_ref: dict[str, np.ndarray] = {}
         self.com_integral = np.zeros(2)
         self._dcm_error = np.zeros(2)
+        self._last_qdd: np.ndarray | None = None
         self._jacobians: dict[str, np.ndarray] = {}
         self.heading = float(np.mean([p.yaw for p in feet.values()]))
         self._last = JointTargets(proprio.q.copy())
@@ -235,7 +238,14 @@ class ModelBasedWBC(WholeBodyController):
         if gait.liftoff:
             self.estimator.lift(gait.liftoff)
         state = self.estimator.update(proprio, gait.stance)
-        robot.set_state(state.pos, state.quat, state.vel, state.omega_local, proprio.q, proprio.qd)
+        q, qd = proprio.q, proprio.qd
+        lead = cfg.latency_compensation
+        if lead > 0 and self._last_qdd is not None:
+            # Plan for the state the torques will act on, not the one measured a moment ago.
+            q = q + qd * lead + 0.5 * self._last_qdd[self.actuated] * lead**2
+            qd = qd + self._last_qdd[self.actuated] * lead
+            state.vel = state.vel + self._last_qdd[:3] * lead
+        robot.set_state(state.pos, state.quat, state.vel, state.omega_local, q, qd)
         if gait.touchdown:
             self.estimator.touchdown(gait.touchdown, robot.sole(gait.touchdown))
             pose = self.gait.feet[gait.touchdown]
@@ -309,12 +319,15 @@ class ModelBasedWBC(WholeBodyController):
         # Hands in the base (heading) frame, else arm joints.
         heading_rot = self._heading_rotation()
         hand_sides = set(self.hand_ref)
+        hand_ik: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for side, target in self.hand_ref.items():
             J_full = robot.jacobian(robot.hand[side], robot.hand_offset[side])[:3]
             goal = state.pos + heading_rot @ target
             acc = cfg.hand_kp * (goal - robot.hand_point(side)) - cfg.hand_kd * (J_full @ v)
             # Hands move with the arms and the waist only; legs and base keep balancing.
             J = J_full * self._reach_mask
+            arm = np.array(self._arm_side_indices[side])
+            hand_ik[side] = (arm, self._limb_ik(arm, J_full, goal - robot.hand_point(side)))
             tasks.append(tsid.Task(f"hand_{side}", J, acc, cfg.w_hand))
         nv, nj = robot.nv, robot.nj
         posture_acc = cfg.posture_kp * (self.arm_ref - proprio.q) - cfg.posture_kd * proprio.qd
@@ -350,12 +363,14 @@ class ModelBasedWBC(WholeBodyController):
         )
         if solution is None:
             diag.qp_status, diag.fallback = "infeasible: holding the last targets", True
+            if not self._diag.fallback:  # say it once per streak, not every tick
+                log.warning("WBC QP failed at t=%.2f; holding the last targets", proprio.time)
             self._diag = diag
-            log.warning("WBC QP failed at t=%.2f; holding the last targets", proprio.time)
             return self._last
         diag.qp_status, diag.solve_ms = solution.status, solution.solve_ms
         diag.tracking = {"dcm": diag.dcm_error, "height": abs(self.height_ref - base_z)}
         self._diag = diag
+        self._last_qdd = solution.qdd
         qdd = solution.qdd[self.actuated]
         # Joint references integrate the planned accelerations and leak towards the
         # measurement, so the servos correct what the model misses (friction, damping,
@@ -376,6 +391,10 @@ class ModelBasedWBC(WholeBodyController):
                 arm = self._arm_side_indices[side]
                 targets.q[arm] = self.arm_ref[arm]
                 targets.qd[arm] = 0.0
+        for arm, q_goal in hand_ik.values():
+            # Hand-held arms: the servos track the hand target's inverse kinematics.
+            targets.q[arm] = q_goal
+            targets.qd[arm] = 0.0
         if swing_ik is not None and cfg.swing_position_control:
             # The swing leg is light and fast: its servos track the foot trajectory
             # kinematically at the physics rate, the QP torques only feed forward.
@@ -387,26 +406,27 @@ class ModelBasedWBC(WholeBodyController):
         self._last = targets
         return targets
 
+    def _limb_ik(self, joints: np.ndarray, jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
+        """One damped least-squares step: joint positions of ``joints`` that remove ``error``."""
+        J = jacobian[:, self.actuated[joints]]
+        step = np.linalg.solve(J.T @ J + 1e-4 * np.eye(len(joints)), J.T @ error)
+        return self.robot.data.qpos[self.robot.qpos_adr[joints]] + np.clip(step, -0.2, 0.2)
+
     def _swing_leg_ik(self, side: str, J6: np.ndarray, gait, dt: float):
         """Joint targets that put the swing foot on its trajectory half a tick ahead."""
         robot = self.robot
         joints = self._leg_side_indices[side]
-        dofs = self.actuated[joints]
-        lead = dt / 2
-        pos_goal = gait.swing_pos + gait.swing_vel * lead
+        pos_goal = gait.swing_pos + gait.swing_vel * dt / 2
         err_pos = pos_goal - robot.sole(side)
         err_rot = orientation_error(
             rpy_matrix(0.0, 0.0, gait.swing_yaw), robot.rotation(robot.foot[side])
         )
-        J = J6[:, dofs]
-        damping = 1e-4 * np.eye(6)
-        delta = np.linalg.solve(J.T @ J + damping, J.T @ np.concatenate([err_pos, err_rot]))
-        vel_goal = np.concatenate([gait.swing_vel, np.zeros(3)])
+        q_goal = self._limb_ik(joints, J6, np.concatenate([err_pos, err_rot]))
         # Joint velocities for the foot velocity, relative to the (estimated) moving base.
-        base_part = J6[:, :6] @ self.robot.data.qvel[:6]
-        qd_goal = np.linalg.solve(J.T @ J + damping, J.T @ (vel_goal - base_part))
-        q_now = self.robot.data.qpos[robot.qpos_adr[joints]]
-        return joints, q_now + np.clip(delta, -0.2, 0.2), qd_goal
+        J = J6[:, self.actuated[joints]]
+        relative = np.concatenate([gait.swing_vel, np.zeros(3)]) - J6[:, :6] @ robot.data.qvel[:6]
+        qd_goal = np.linalg.solve(J.T @ J + 1e-4 * np.eye(len(joints)), J.T @ relative)
+        return joints, q_goal, qd_goal
 
     def _drift(self, name: str, jacobian: np.ndarray, v: np.ndarray) -> np.ndarray:
         """J̇·v by finite differences of the Jacobian between ticks (zero on the first)."""
