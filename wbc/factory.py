@@ -6,13 +6,8 @@ so the implementation behind a name can change without touching them.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from wbc.controller import WholeBodyController
 from wbc.errors import WBCInputError
-
-if TYPE_CHECKING:
-    from hanoi_tamp.robots import RobotSpec
 
 CONTROLLERS = {
     "model-based": "footsteps, CoM plan, balance feedback and a whole-body QP (wbc.model_based)",
@@ -29,7 +24,7 @@ class ControllerUnavailableError(WBCInputError):
 
 
 def make_controller(
-    robot_spec: RobotSpec, control_dt: float = 0.01, kind: str = "model-based"
+    robot_spec, control_dt: float = 0.01, kind: str = "model-based"
 ) -> WholeBodyController:
     """A new controller for ``robot_spec`` running every ``control_dt`` seconds.
 

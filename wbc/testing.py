@@ -7,19 +7,14 @@ fraction of a second without the real controller.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import mujoco
 
 from wbc.controller import Diagnostics, WholeBodyController
 from wbc.directive import Directive, DirectiveLimits
 from wbc.signals import JointTargets, Proprioception
 
-if TYPE_CHECKING:
-    from hanoi_tamp.robots import RobotSpec
 
-
-def arm_limits(robot_spec: RobotSpec) -> DirectiveLimits:
+def arm_limits(robot_spec) -> DirectiveLimits:
     """Default directive ranges plus the robot's arm joints with their MJCF ranges."""
     model = mujoco.MjModel.from_xml_path(str(robot_spec.mjcf_path()))
     ranges, sides = {}, {}
@@ -41,7 +36,7 @@ class HoldPoseController(WholeBodyController):
         targets = controller.step(proprio, Directive(stand=True))  # the standing pose
     """
 
-    def __init__(self, robot_spec: RobotSpec, control_dt: float = 0.01):
+    def __init__(self, robot_spec, control_dt: float = 0.01):
         self.control_dt = control_dt
         self._limits = arm_limits(robot_spec)
         self._q = robot_spec.standing_q.copy()

@@ -27,7 +27,7 @@ class SceneRenderer:
             renderer.save_png(data, "scene.png")
     """
 
-    def __init__(self, model: mujoco.MjModel, camera: str = "overview", width=960, height=540):
+    def __init__(self, model: mujoco.MjModel, camera: str = "overview", width=960, height=544):
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
             raise BadInputError(f"unknown camera {camera!r}; valid: {', '.join(CAMERAS)}")
         self.camera = camera
