@@ -8,13 +8,12 @@ it becomes a PDDL problem over the shipped domain.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
+from hanoi_tamp.config_files import read_model_file
 from hanoi_tamp.errors import BadInputError
 from hanoi_tamp.planning.problem import PlanningProblem, parse_problem_text
 
@@ -240,33 +239,13 @@ class StateFile(BaseModel):
     other_locations: list[str] = Field(default_factory=list)
 
 
-def _load_model(path: Path | str, model: type[BaseModel], example: str) -> BaseModel:
-    """Read and validate a JSON/YAML file; one-line BadInputError naming file and field."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise BadInputError(f"cannot read {path}: {error.strerror}") from None
-    try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as error:
-        summary = " ".join(str(error).split())
-        raise BadInputError(f"{path}: not valid JSON/YAML: {summary}") from None
-    try:
-        return model.model_validate(data)
-    except ValidationError as error:
-        first = error.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "top level"
-        raise BadInputError(f"{path}: {where}: {first['msg']} (expected e.g. {example})") from None
-
-
 def load_state(path: Path | str) -> SymbolicState:
     """Read a :class:`SymbolicState` from a JSON/YAML file."""
     example = "{boxes: [b1, b2], towers: {l1: [b2, b1], l2: []}, robot_at: l1}"
-    data = _load_model(path, StateFile, example)
+    data = read_model_file(path, StateFile, "state", example)
     return SymbolicState(**data.model_dump())
 
 
 def load_goal(path: Path | str) -> GoalSpec:
     """Read a :class:`GoalSpec` from a JSON/YAML file."""
-    return _load_model(path, GoalSpec, "{towers: {l3: [b3, b2, b1]}, robot_at: l1}")
+    return read_model_file(path, GoalSpec, "goal", "{towers: {l3: [b3, b2, b1]}, robot_at: l1}")

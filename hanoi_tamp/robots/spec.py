@@ -6,16 +6,15 @@ a user's robot is one more YAML/JSON file of the same shape.
 
 from __future__ import annotations
 
-import json
 from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
 import mujoco
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from hanoi_tamp.config_files import read_model_file
 from hanoi_tamp.errors import BadInputError
 
 SPECS_DIR = Path(__file__).resolve().parent / "specs"
@@ -188,19 +187,7 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT) -> RobotSpec:
             f"unknown robot {text!r}: not a built-in ({', '.join(BUILTIN_ROBOTS)}) "
             "and no such spec file"
         )
-    try:
-        raw = path.read_text()
-        data = json.loads(raw) if path.suffix == ".json" else yaml.safe_load(raw)
-    except (OSError, json.JSONDecodeError, yaml.YAMLError) as error:
-        raise BadInputError(
-            f"{path}: cannot read robot spec: {' '.join(str(error).split())}"
-        ) from None
-    try:
-        spec = RobotSpec.model_validate(data)
-    except ValidationError as error:
-        first = error.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "top level"
-        raise BadInputError(f"{path}: {where}: {first['msg']}") from None
+    spec = read_model_file(path, RobotSpec, "robot spec")
     spec.spec_dir = path.parent
     mjcf = spec.mjcf_path()
     try:

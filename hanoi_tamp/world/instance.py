@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
+from hanoi_tamp.config_files import describe_validation_error, read_model_file
 from hanoi_tamp.errors import BadInputError
 from hanoi_tamp.world.randomization import DynamicsParams, sample_dynamics
 
@@ -189,19 +189,7 @@ class HanoiInstance(BaseModel):
     @classmethod
     def load(cls, path: Path | str) -> HanoiInstance:
         """Read a JSON instance file; one-line :class:`BadInputError` naming file and field."""
-        path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as error:
-            raise BadInputError(f"cannot read instance file {path}: {error.strerror}") from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise BadInputError(f"{path}: not valid JSON: {error}") from None
-        try:
-            return cls.model_validate(data)
-        except ValidationError as error:
-            raise BadInputError(f"{path}: {_first_error(error)}") from None
+        return read_model_file(path, cls, "instance")
 
 
 def sample_instance(
@@ -259,7 +247,9 @@ def sample_instance(
             dynamics=dynamics,
         )
     except ValidationError as error:
-        raise BadInputError(f"cannot sample an instance: {_first_error(error)}") from None
+        raise BadInputError(
+            f"cannot sample an instance: {describe_validation_error(error)}"
+        ) from None
 
 
 def _tower_angles(rng: np.random.Generator, radius: float) -> list[float]:
@@ -281,18 +271,3 @@ def _size_bins(n_boxes: int) -> list[tuple[str, tuple[float, float]]]:
         return list(SAMPLING.size_bins.items())
     edges = np.linspace(*SAMPLING.size_range, n_boxes + 1)
     return [(f"size-{k + 1}", (float(edges[k]), float(edges[k + 1]))) for k in range(n_boxes)]
-
-
-def _first_error(error: ValidationError) -> str:
-    """The first validation error as ``field.path: message (got value)``, on one line."""
-    first = error.errors()[0]
-    where = ".".join(str(part) for part in first["loc"])
-    message = first["msg"].removeprefix("Value error, ")
-    if first["type"] == "value_error":
-        # Our own validators' messages already name the fields (and values) involved.
-        text = f"{where}: {message}" if where else message
-    elif first["type"] == "missing":
-        text = f"{where}: {message}"
-    else:
-        text = f"{where or 'top level'}: {message} (got {first['input']!r:.60})"
-    return " ".join(text.split())

@@ -13,9 +13,10 @@ import mujoco
 import numpy as np
 from pydantic import ValidationError
 
+from hanoi_tamp.config_files import describe_validation_error
 from hanoi_tamp.errors import BadInputError
 from hanoi_tamp.robots import DEFAULT_ROBOT, RobotSpec, load_robot
-from hanoi_tamp.world.instance import BoxSpec, HanoiInstance, _first_error, sample_instance
+from hanoi_tamp.world.instance import BoxSpec, HanoiInstance, sample_instance
 from hanoi_tamp.world.scene import STACK_GAP, _add_box, robot_body_and_joint_names
 
 CARRY_BOX = "carry_box"
@@ -52,7 +53,7 @@ def pedestal_with_box_hook(
             name=CARRY_BOX, size=box_size, mass=box_mass, friction=friction, category="carry"
         )
     except ValidationError as error:
-        raise BadInputError(f"carry box: {_first_error(error)}") from None
+        raise BadInputError(f"carry box: {describe_validation_error(error)}") from None
 
     def hook(spec: mujoco.MjSpec) -> None:
         quat = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
