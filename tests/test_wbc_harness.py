@@ -129,8 +129,8 @@ def test_builtin_programs_are_valid_and_walk_square_closes(hold):
 
 def test_box_squeeze_hands():
     hands = box_squeeze_hands(0.35, forward=0.32, height=0.1)
-    assert hands["left"] == pytest.approx((0.32, 0.155, 0.1))
-    assert hands["right"] == pytest.approx((0.32, -0.155, 0.1))
+    assert hands["left"] == pytest.approx((0.32, 0.135, 0.1))  # 4 cm inside the 0.175 m face
+    assert hands["right"] == pytest.approx((0.32, -0.135, 0.1))
     assert box_squeeze_hands(0.3, 0.3, 0.0, squeeze=-0.05)["left"][1] == pytest.approx(0.2)
 
 

@@ -66,7 +66,9 @@ HAND_HEIGHT = 0.10  # m above the pelvis origin
 # 100 N·m/rad at ~0.35 m) that is ~30 N per hand, against the ~15 N that
 # friction (mu = 1.0 hand/box, MuJoCo takes the larger coefficient) needs
 # for 3 kg.
-SQUEEZE = 0.02  # m
+# Measured with the model-based WBC (servo-tracked hand IK): at 0.02 m the 3 kg box
+# slipped out while turning in place; at 0.04 m it held through the turn.
+SQUEEZE = 0.04  # m
 GRASP_HEIGHT = 0.68  # m, pelvis height while the hands close on the box
 PRE_GRASP_OPENING = 0.05  # m, hands this far outside the box faces before closing
 
