@@ -87,7 +87,7 @@ class RobotModel:
 
     # --- state ------------------------------------------------------------
     def set_state(self, base_pos, base_quat, base_vel_world, base_omega_local, q, qd) -> None:
-        """Load a (estimated) full state and run forward kinematics and dynamics."""
+        """Load an estimated full state into the controller's own model (not the simulation)."""
         d = self.data
         d.qpos[0:3] = base_pos
         d.qpos[3:7] = base_quat

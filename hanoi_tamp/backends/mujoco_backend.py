@@ -113,7 +113,7 @@ class MujocoBackend:
 
     def standing_height(self, q: np.ndarray) -> float:
         """Pelvis height at which the feet's lowest contact points touch the floor for pose q."""
-        data = mujoco.MjData(self.model)
+        data = mujoco.MjData(self.model)  # scratch data: the simulation is not touched
         data.qpos[self.index.base_qpos : self.index.base_qpos + 7] = [0, 0, 0, 1, 0, 0, 0]
         data.qpos[self.index.joint_qpos] = q
         mujoco.mj_kinematics(self.model, data)
@@ -141,6 +141,7 @@ class MujocoBackend:
 
     def reset(self) -> Proprioception:
         """Put the robot at its start in the standing pose and let the scene settle."""
+        # Episode set-up: the only place the simulation state is written.
         mujoco.mj_resetData(self.model, self.data)
         q = self.robot.standing_q
         x, y, yaw = self.instance.robot_start
