@@ -36,7 +36,6 @@ class GaitConfig:
     step_width: float = 0.24  # m between sole centres
     min_width: float = 0.17
     swing_height: float = 0.07
-    travel_delay: float = 0.0  # share of single support spent lifting before travelling
     max_stride: float = 0.30  # m of body travel per step
     max_turn: float = 0.55  # rad per step
     step_adjust: float = 1.0  # share of the predicted DCM error at touchdown added to a step
@@ -244,14 +243,11 @@ class Gait:
             swing = OTHER[stance]
             duration = cfg.single_support
             tau = self.phase_time / duration
-            # Lift first, then travel: the foot moves sideways/forwards only once it is
-            # clear of the floor (a trailing toe that drags trips the robot).
-            window = 1.0 - 2 * cfg.travel_delay
-            s, sd, sdd = min_jerk((tau - cfg.travel_delay) / window)
+            s, sd, sdd = min_jerk(tau)
             start, goal = self.lift_pose, self.target
             xy = start.xy + s * (goal.xy - start.xy)
-            vxy = sd * (goal.xy - start.xy) / (duration * window)
-            axy = sdd * (goal.xy - start.xy) / (duration * window) ** 2
+            vxy = sd * (goal.xy - start.xy) / duration
+            axy = sdd * (goal.xy - start.xy) / duration**2
             h = cfg.swing_height
             z = h * np.sin(np.pi * tau) ** 2
             vz = h * np.pi * np.sin(2 * np.pi * tau) / duration

@@ -19,7 +19,7 @@ from wbc import tsid
 from wbc.controller import Diagnostics, WholeBodyController
 from wbc.directive import Directive, DirectiveLimits
 from wbc.estimator import BaseEstimator, yaw_of
-from wbc.gait import OTHER, FootPose, Gait, GaitConfig
+from wbc.gait import FootPose, Gait, GaitConfig
 from wbc.robot_model import SIDES, RobotModel
 from wbc.signals import JointTargets, Proprioception
 
@@ -55,7 +55,6 @@ class WBCConfig:
     swing_position_control: bool = True
     latency_compensation: float = 0.003  # s of look-ahead; more helps under 2-4 ms delay but
     # destabilizes without any (measured: 5 ms falls within 5 s on nominal dynamics)
-    reference_leak: float = 1.0  # 1: references re-based on the measurement every tick
     damping_compensation: float = 1.0  # share of the spec's nominal joint damping fed forward
     w_posture_legs: float = 0.02  # legs follow the tasks; posture only regularizes them
     max_accel: float = 0.6  # m/s² ramp of the commanded base velocity
@@ -185,8 +184,6 @@ class ModelBasedWBC(WholeBodyController):
         self._jacobians: dict[str, np.ndarray] = {}
         self.heading = float(np.mean([p.yaw for p in feet.values()]))
         self._last = JointTargets(proprio.q.copy())
-        self.q_ref = proprio.q.copy()
-        self.qd_ref = proprio.qd.copy()
         self._diag = Diagnostics(time=proprio.time, qp_status="reset")
         return self._last
 
@@ -295,7 +292,7 @@ class ModelBasedWBC(WholeBodyController):
             corners = [robot.jacobian(robot.foot[side], p)[:3] for p in robot.sole_points[side]]
             # The contact rows ask J qdd = -damping * J v; fold J̇ v into the velocity term.
             drift = self._drift(f"foot_{side}", J6, v)
-            contacts.append(tsid.Contact(side, J6, J6 @ v + drift / 20.0, corners))
+            contacts.append(tsid.Contact(side, J6, J6 @ v + drift / tsid.CONTACT_DAMPING, corners))
         if gait.swing is not None:
             side = gait.swing
             J6 = robot.jacobian(robot.foot[side], robot.sole_offset[side])
@@ -310,7 +307,6 @@ class ModelBasedWBC(WholeBodyController):
                 rpy_matrix(0, 0, gait.swing_yaw), robot.rotation(robot.foot[side])
             )
             acc_ang = cfg.swing_kp * err - cfg.swing_kd * vel6[3:]
-            self._swing_debug = (gait.swing_pos - pos, err, vel6)
             acc6 = np.concatenate([acc_lin, acc_ang]) - self._drift(f"foot_{side}", J6, v)
             tasks.append(tsid.Task("swing", J6, acc6, cfg.w_swing))
             swing_ik = self._swing_leg_ik(side, J6, gait, dt)
@@ -372,16 +368,10 @@ class ModelBasedWBC(WholeBodyController):
         self._diag = diag
         self._last_qdd = solution.qdd
         qdd = solution.qdd[self.actuated]
-        # Joint references integrate the planned accelerations and leak towards the
-        # measurement, so the servos correct what the model misses (friction, damping,
-        # light links) without fighting the feed-forward torques.
-        leak = cfg.reference_leak
-        self.q_ref = (1 - leak) * self.q_ref + leak * proprio.q
-        self.qd_ref = (1 - leak) * self.qd_ref + leak * proprio.qd
         half = dt / 2
         targets = JointTargets(
-            q=self.q_ref + self.qd_ref * half + 0.5 * qdd * half**2,
-            qd=self.qd_ref + qdd * half,
+            q=proprio.q + proprio.qd * half + 0.5 * qdd * half**2,
+            qd=proprio.qd + qdd * half,
             tau_ff=solution.tau + cfg.damping_compensation * self.joint_damping * proprio.qd,
         )
         for side in SIDES:
@@ -401,8 +391,6 @@ class ModelBasedWBC(WholeBodyController):
             joints, q_goal, qd_goal = swing_ik
             targets.q[joints] = q_goal
             targets.qd[joints] = qd_goal
-        self.q_ref = self.q_ref + self.qd_ref * dt + 0.5 * qdd * dt**2
-        self.qd_ref = self.qd_ref + qdd * dt
         self._last = targets
         return targets
 
@@ -455,6 +443,3 @@ class ModelBasedWBC(WholeBodyController):
         z = (zmp - points.mean(0)) @ rot
         z = np.clip(z, local.min(0), local.max(0))
         return points.mean(0) + rot @ z
-
-
-__all__ = ["ModelBasedWBC", "WBCConfig", "OTHER"]

@@ -17,6 +17,7 @@ import qpsolvers
 
 FRICTION = 0.5  # conservative against the floor's 1.0 and the DR's ×0.8
 MIN_NORMAL_FORCE = 1.0  # N per corner of a stance foot
+CONTACT_DAMPING = 20.0  # 1/s: stance feet are asked to decelerate, not just not accelerate
 
 
 @dataclass
@@ -56,7 +57,7 @@ def solve(
     contacts: list[Contact],
     torque_limits: np.ndarray,
     regularization: float = 1e-4,
-    contact_damping: float = 20.0,
+    contact_damping: float = CONTACT_DAMPING,
 ) -> Solution | None:
     """Solve the TSID QP; None when the solver finds no solution."""
     started = time.perf_counter()
