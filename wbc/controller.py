@@ -29,6 +29,8 @@ class Diagnostics:
     base_height: float = 0.0  # m, estimated
     base_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # estimated, world
     tracking: dict[str, float] = field(default_factory=dict)  # task -> error norm
+    # measured hand points in the directive's base frame (from the joint encoders), m
+    hands: dict[str, np.ndarray] = field(default_factory=dict)
     solve_ms: float = 0.0
 
 

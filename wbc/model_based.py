@@ -356,6 +356,7 @@ class ModelBasedWBC(WholeBodyController):
             com_error=float(np.linalg.norm(com[:2] - gait.dcm_ref)),
             base_height=float(base_z),
             base_velocity=state.vel.copy(),
+            hands={side: self._hand_in_base(side) for side in ("left", "right")},
         )
         if solution is None:
             diag.qp_status, diag.fallback = "infeasible: holding the last targets", True
