@@ -292,7 +292,10 @@ class ModelBasedWBC(WholeBodyController):
             corners = [robot.jacobian(robot.foot[side], p)[:3] for p in robot.sole_points[side]]
             # The contact rows ask J qdd = -damping * J v; fold J̇ v into the velocity term.
             drift = self._drift(f"foot_{side}", J6, v)
-            contacts.append(tsid.Contact(side, J6, J6 @ v + drift / tsid.CONTACT_DAMPING, corners))
+            sole_yaw = yaw_of(robot.rotation(robot.foot[side]))
+            contacts.append(
+                tsid.Contact(side, J6, J6 @ v + drift / tsid.CONTACT_DAMPING, corners, sole_yaw)
+            )
         if gait.swing is not None:
             side = gait.swing
             J6 = robot.jacobian(robot.foot[side], robot.sole_offset[side])

@@ -38,6 +38,7 @@ class Contact:
     frame_jacobian: np.ndarray  # 6×nv
     frame_velocity: np.ndarray  # 6
     corner_jacobians: list[np.ndarray]  # each 3×nv
+    yaw: float = 0.0  # rad, the sole's heading: its friction pyramid is aligned with it
 
 
 @dataclass
@@ -87,11 +88,22 @@ def solve(
     b = np.concatenate(b_rows)
 
     G_rows, h_rows = [], []
-    # Friction pyramid per corner: |fx|, |fy| <= mu fz; fz >= f_min.
-    pyramid = np.array(
-        [[1, 0, -FRICTION], [-1, 0, -FRICTION], [0, 1, -FRICTION], [0, -1, -FRICTION], [0, 0, -1]]
-    )
-    for k in range(len(corners)):
+    # Friction pyramid per corner, in the sole's own axes: |f_fwd|, |f_side| <= mu fz;
+    # fz >= f_min.  (World-aligned pyramids let a foot turned ~45° be asked for
+    # sqrt(2) more tangential force: measured, the G1 then fell within 5-10 s of
+    # walking at any heading other than 0 or 90°.)
+    corner_yaws = [c.yaw for c in contacts for _ in c.corner_jacobians]
+    for k, yaw in enumerate(corner_yaws):
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        pyramid = np.array(
+            [
+                [cy, sy, -FRICTION],
+                [-cy, -sy, -FRICTION],
+                [-sy, cy, -FRICTION],
+                [sy, -cy, -FRICTION],
+                [0, 0, -1],
+            ]
+        )
         block = np.zeros((5, n))
         block[:, nv + 3 * k : nv + 3 * k + 3] = pyramid
         G_rows.append(block)
