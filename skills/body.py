@@ -1,0 +1,40 @@
+"""What the skills need to know about the robot's body: a few lengths, no model.
+
+The executor fills :class:`BodyGeometry` from the robot spec; the defaults are
+the Unitree G1's (measured on its MJCF in the standing pose).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class BodyGeometry:
+    """Lengths (m) of the robot as the skills see it, in the yaw-only base frame."""
+
+    nominal_height: float = 0.757
+    """pelvis height when standing."""
+    min_height: float = 0.515
+    """lowest pelvis height the controller accepts."""
+    max_pitch: float = 0.6
+    """rad, largest torso pitch the controller accepts."""
+    toe_reach: float = 0.13
+    """how far the toes reach ahead of the pelvis."""
+    heel_reach: float = 0.06
+    """how far the heels reach behind the pelvis."""
+    footprint_radius: float = 0.30
+    """disc around the pelvis that holds the feet, knees and swinging arms."""
+    hand_height: float = 0.10
+    """preferred hand height above the pelvis when holding a box (chest level)."""
+    hand_low: float = -0.14
+    """lowest hand height relative to the pelvis the arms reach in a pitched squat."""
+    hand_forward: tuple[float, float] = (0.28, 0.40)
+    """range of hand distances ahead of the pelvis that the arms reach with a box."""
+    max_box_width: float = 0.40
+    """widest box that fits between the open hands."""
+    min_box_width: float = 0.20
+    """narrowest box the hands can squeeze without the paddles colliding."""
+
+
+G1_BODY = BodyGeometry()

@@ -1,0 +1,279 @@
+"""GoTo and GoTo-with-box: walk to an SE(2) target from the robot's own pose estimate.
+
+The route keeps a clearance from every perceived stack (:mod:`skills.routing`).
+The walk is a sequence of moves the controller does well: turn in place to face
+the next waypoint, walk forward with heading correction, turn in place to the
+final yaw, then fine steps (slow, any direction) until the pose is inside the
+tolerance, stand, settle, and check again.  Near a stack the robot first steps
+straight back from it, so it never turns with a box or an arm over a stack.
+
+GoTo-with-box is the same with an arm directive that keeps the box squeezed at
+chest height, lower speeds, and a failure as soon as the hands lose the box.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from skills.base import Observation, Skill, wrap_angle
+from skills.body import G1_BODY, BodyGeometry
+from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands
+from skills.routing import plan_route, route_clearance
+from wbc.directive import Directive
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class GoToConfig:
+    """Speeds (m/s, rad/s), tolerances (m, rad) and timings (s) of GoTo; defaults for the G1."""
+
+    max_speed: float = 0.25  # forward walking speed on open floor
+    max_turn_rate: float = 0.6  # in-place turn
+    fine_speed: float = 0.10  # fine positioning steps, any direction
+    back_speed: float = 0.12  # stepping back from a stack
+    heading_gain: float = 1.0  # yaw rate per rad of heading error while walking
+    walk_turn_rate: float = 0.1  # largest yaw rate while walking (combined commands are harder)
+    accel: float = 0.4  # m/s^2: speed commands ramp, the gait does not like jumps
+    yaw_accel: float = 1.5  # rad/s^2
+    turn_first: float = 0.35  # rad; larger heading errors are turned out in place before walking
+    waypoint_radius: float = 0.15  # m; an intermediate waypoint counts as passed
+    fine_radius: float = 0.25  # m; closer than this to the target: turn to yaw, fine steps
+    tolerance_pos: float = 0.03  # m; arrival tolerance
+    tolerance_yaw: float = math.radians(3.0)
+    settle_time: float = 0.8  # s of standing before the arrival is checked
+    max_fine_tries: int = 4
+    fine_min_time: float = 1.0  # s; a fine correction lasts at least this (two steps)
+    clearance: float = 0.15  # m between the robot's footprint and any stack
+    timeout_per_m: float = 12.0  # s of timeout per metre of route, plus timeout_base
+    timeout_base: float = 25.0
+
+
+@dataclass(frozen=True)
+class GoToParams:
+    target: Pose  # (x, y, yaw) in the world, m and rad
+
+
+@dataclass(frozen=True)
+class GoToWithBoxParams:
+    target: Pose
+    box: str  # the held box (for the record; its size comes from the grip)
+    box_width: float = 0.30  # m, the box's extent between the hands
+    box_depth: float = 0.30  # m, its extent along the robot's heading
+
+
+CARRY_CONFIG = GoToConfig(max_speed=0.20, max_turn_rate=0.45, fine_speed=0.08, back_speed=0.10)
+
+
+@dataclass
+class _Leg:
+    """What the walk is doing now."""
+
+    phase: str  # "back off", "waypoint", "final turn", "fine", "settle"
+    since: float = 0.0
+    tries: int = 0
+    waypoints: list[tuple[float, float]] = field(default_factory=list)
+    command: tuple[float, float, float] | None = None  # a fine correction's fixed velocity
+    until: float = 0.0  # when that correction ends
+
+
+class GoTo(Skill):
+    """Walk to ``params.target``; ends standing within the tolerance, or fails with a reason."""
+
+    name = "goto"
+
+    def __init__(self, config: GoToConfig | None = None, body: BodyGeometry = G1_BODY):
+        super().__init__()
+        self.config = config or GoToConfig()
+        self.body = body
+        self.target: Pose = (0.0, 0.0, 0.0)
+        self.leg = _Leg("waypoint")
+        self.timeout = math.inf
+        self.footprint = body.footprint_radius
+        self.final_error: tuple[float, float] = (math.inf, math.inf)
+        self.command = np.zeros(3)  # the ramped velocity command
+        self._last_command_time = 0.0
+
+    # --- what GoTo-with-box changes ---------------------------------------
+    def arms(self, obs: Observation) -> dict:
+        """Directive fields for the arms (none: the controller's nominal posture)."""
+        return {}
+
+    def check_hold(self, obs: Observation) -> str | None:
+        """A failure reason if the walk must stop (GoTo-with-box: the box was lost)."""
+        return None
+
+    # --- the skill ------------------------------------------------------------
+    def _start(self, obs: Observation, params: GoToParams) -> None:
+        self.target = tuple(float(v) for v in params.target)
+        self.command = np.zeros(3)
+        self._last_command_time = obs.time
+        x, y, _ = obs.base_pose
+        inflation = self.footprint + self.config.clearance
+        waypoints = plan_route((x, y), self.target[:2], obs.obstacles, inflation)
+        start_phase = "back off" if self._inside_a_stack(obs) else "waypoint"
+        self.leg = _Leg(start_phase, since=obs.time, waypoints=waypoints)
+        length = sum(math.dist(a, b) for a, b in zip([(x, y), *waypoints], waypoints, strict=False))
+        self.timeout = self.config.timeout_base + self.config.timeout_per_m * length
+        self.route_clearance = route_clearance((x, y), waypoints, obs.obstacles)
+
+    def _inside_a_stack(self, obs: Observation) -> bool:
+        x, y, _ = obs.base_pose
+        margin = self.footprint + self.config.clearance
+        return any(
+            math.dist((x, y), (o.x, o.y)) < o.radius + margin
+            and math.dist(self.target[:2], (o.x, o.y)) > math.dist((x, y), (o.x, o.y))
+            for o in obs.obstacles
+        )
+
+    def _step(self, obs: Observation) -> Directive:
+        cfg = self.config
+        reason = self.check_hold(obs)
+        if reason:
+            self.fail(reason)
+            return self.hold_directive(obs)
+        if self.elapsed(obs) > self.timeout:
+            ex, ey = self.error(obs)
+            self.fail(f"timeout after {self.elapsed(obs):.0f} s, {ex * 100:.0f} cm from the target")
+            return self.hold_directive(obs)
+        x, y, yaw = obs.base_pose
+        leg = self.leg
+        if leg.phase == "back off":
+            if not self._inside_a_stack(obs) or obs.time - leg.since > 8.0:
+                self._enter("waypoint", obs)
+            return self._walk(obs, (-cfg.back_speed, 0.0, 0.0))
+        if leg.phase == "waypoint":
+            gx, gy = leg.waypoints[0]
+            distance = math.hypot(gx - x, gy - y)
+            last = len(leg.waypoints) == 1
+            if last and distance < cfg.fine_radius:
+                self._enter("final turn", obs)
+            elif not last and distance < cfg.waypoint_radius:
+                leg.waypoints.pop(0)
+            heading_error = wrap_angle(math.atan2(gy - y, gx - x) - yaw)
+            if abs(heading_error) > cfg.turn_first:
+                return self._walk(obs, (0.0, 0.0, _clip(2.0 * heading_error, cfg.max_turn_rate)))
+            speed = min(cfg.max_speed, 0.6 * distance + 0.05) * math.cos(heading_error)
+            return self._walk(
+                obs, (speed, 0.0, _clip(cfg.heading_gain * heading_error, cfg.walk_turn_rate))
+            )
+        if leg.phase == "final turn":
+            yaw_error = wrap_angle(self.target[2] - yaw)
+            if abs(yaw_error) < 2 * cfg.tolerance_yaw:
+                self._enter("fine", obs)
+            return self._walk(obs, (0.0, 0.0, _clip(2.0 * yaw_error, cfg.max_turn_rate)))
+        if leg.phase == "fine":
+            # One open-loop correction: walk the remaining offset at a constant slow
+            # velocity, then stand and measure again (feedback while stepping at a few
+            # cm/s makes the command flip between steps, which the gait handles badly).
+            if leg.command is None:
+                local = obs.to_base((*self.target[:2], 0.0))
+                distance = math.hypot(local[0], local[1])
+                yaw_error = wrap_angle(self.target[2] - yaw)
+                if distance < 0.6 * cfg.tolerance_pos and abs(yaw_error) < cfg.tolerance_yaw:
+                    self._enter("settle", obs)
+                    return self._stand(obs)
+                duration = max(cfg.fine_min_time, distance / cfg.fine_speed, abs(yaw_error) / 0.2)
+                leg.command = (local[0] / duration, local[1] / duration, yaw_error / duration)
+                leg.until = obs.time + duration
+            if obs.time >= leg.until:
+                self._enter("settle", obs)
+                return self._stand(obs)
+            return self._walk(obs, leg.command)
+        # settle: stand still, then check
+        if obs.time - leg.since < cfg.settle_time:
+            return self._stand(obs)
+        ex, ey = self.error(obs)
+        self.final_error = (ex, ey)
+        if ex <= cfg.tolerance_pos and ey <= cfg.tolerance_yaw:
+            self.succeed()
+            return self._stand(obs)
+        leg.tries += 1
+        if leg.tries > cfg.max_fine_tries:
+            self.fail(
+                f"stopped {ex * 100:.1f} cm / {math.degrees(ey):.1f}° from the target "
+                f"after {cfg.max_fine_tries} corrections (tolerance "
+                f"{cfg.tolerance_pos * 100:.0f} cm / {math.degrees(cfg.tolerance_yaw):.0f}°)"
+            )
+            return self._stand(obs)
+        self.leg = _Leg("fine", since=obs.time, tries=leg.tries, waypoints=leg.waypoints)
+        return self._stand(obs)
+
+    def error(self, obs: Observation) -> tuple[float, float]:
+        """Believed position (m) and yaw (rad) error to the target."""
+        x, y, yaw = obs.base_pose
+        return (
+            math.hypot(self.target[0] - x, self.target[1] - y),
+            abs(wrap_angle(self.target[2] - yaw)),
+        )
+
+    def _enter(self, phase: str, obs: Observation) -> None:
+        self.leg = _Leg(phase, since=obs.time, tries=self.leg.tries, waypoints=self.leg.waypoints)
+
+    def _walk(self, obs: Observation, velocity: tuple[float, float, float]) -> Directive:
+        dt = obs.time - self._last_command_time
+        self._last_command_time = obs.time
+        step = np.array([self.config.accel, self.config.accel, self.config.yaw_accel]) * dt
+        wanted = np.asarray(velocity, float)
+        # The controller turns well in place and walks well straight, not both at speed:
+        # while the planar command is still ramping, the yaw rate stays small.
+        if np.hypot(*self.command[:2]) > 0.05 or np.hypot(*wanted[:2]) > 0.05:
+            limit = self.config.walk_turn_rate
+            wanted[2] = np.clip(wanted[2], -limit, limit)
+        self.command = self.command + np.clip(wanted - self.command, -step, step)
+        return Directive(
+            velocity=tuple(float(v) for v in self.command), stand=False, **self.arms(obs)
+        )
+
+    def _stand(self, obs: Observation) -> Directive:
+        self.command = np.zeros(3)
+        self._last_command_time = obs.time
+        return Directive(stand=True, **self.arms(obs))
+
+    def hold_directive(self, obs: Observation) -> Directive:
+        return self._stand(obs)
+
+
+class GoToWithBox(GoTo):
+    """GoTo with the box squeezed at chest height; fails as soon as the hands lose it."""
+
+    name = "goto_with_box"
+
+    def __init__(
+        self,
+        config: GoToConfig | None = None,
+        grip: GripConfig | None = None,
+        body: BodyGeometry = G1_BODY,
+    ):
+        super().__init__(config or CARRY_CONFIG, body)
+        self.grip = grip or GripConfig()
+        self.box_width = 0.30
+        self.box_depth = 0.30
+        self.loss = LossDetector(self.grip)
+
+    def _start(self, obs: Observation, params: GoToWithBoxParams) -> None:
+        self.box_width, self.box_depth = params.box_width, params.box_depth
+        self.loss = LossDetector(self.grip)
+        # The box sweeps a disc reaching its far face ahead of the pelvis.
+        hand_x = self.grip.carry_forward
+        self.footprint = max(self.body.footprint_radius, hand_x + self.box_depth / 2)
+        super()._start(obs, GoToParams(params.target))
+
+    def arms(self, obs: Observation) -> dict:
+        return {"hands": hold_hands(self.box_width, self.grip)}
+
+    def check_hold(self, obs: Observation) -> str | None:
+        if self.loss.lost(obs, self.box_width):
+            gap = hand_separation(obs)
+            return (
+                f"lost the box: hands closed to {gap * 100:.0f} cm apart "
+                f"(box {self.box_width * 100:.0f} cm)"
+            )
+        return None
+
+
+def _clip(value: float, limit: float) -> float:
+    return float(np.clip(value, -limit, limit))

@@ -1,0 +1,72 @@
+"""Holding a box between the hands: where the hands go, and telling when the box is gone.
+
+The G1's hand point is the centre of its paddle, ``palm_offset`` behind the
+palm surface.  Hands commanded ``squeeze`` inside the box's faces are stopped
+by the box, so while it is held the measured hand separation stays about
+``width + 2 palm_offset``; once the box is gone the hands close to
+``width - 2 squeeze``.  The separation the encoders measure tells the two apart
+without any force sensing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from skills.base import Observation
+
+
+@dataclass(frozen=True)
+class GripConfig:
+    """Hand placement (m) for holding a box; defaults for the G1."""
+
+    squeeze: float = 0.04
+    """hands commanded this far inside the box's faces (measured: 3 kg holds through turns)."""
+    open_margin: float = 0.06
+    """hands this far outside the faces while reaching around a box."""
+    palm_offset: float = 0.023
+    """hand point behind the palm surface."""
+    carry_forward: float = 0.32
+    """hand distance ahead of the pelvis while carrying."""
+    carry_height: float = 0.10
+    """hand height above the pelvis while carrying."""
+    lost_debounce: float = 0.2
+    """s the hands must stay closed before the box counts as lost."""
+
+
+def squeeze_hands(width: float, forward: float, height: float, inset: float) -> dict:
+    """Hand targets ``inset`` inside (> 0) or outside (< 0) faces ``width`` apart."""
+    side = width / 2 - inset
+    return {"left": (forward, side, height), "right": (forward, -side, height)}
+
+
+def hold_hands(width: float, grip: GripConfig) -> dict:
+    """The carrying hand targets for a box ``width`` wide."""
+    return squeeze_hands(width, grip.carry_forward, grip.carry_height, grip.squeeze)
+
+
+def hand_separation(obs: Observation) -> float:
+    """Measured distance between the hand points along the base's y axis (m)."""
+    hands = obs.diagnostics.hands
+    if "left" not in hands or "right" not in hands:
+        return float("nan")
+    return float(np.asarray(hands["left"])[1] - np.asarray(hands["right"])[1])
+
+
+class LossDetector:
+    """Debounced: the hands closed on nothing for ``grip.lost_debounce`` seconds."""
+
+    def __init__(self, grip: GripConfig):
+        self.grip = grip
+        self.closed_since: float | None = None
+
+    def lost(self, obs: Observation, width: float) -> bool:
+        # Halfway between 'held' (width + 2 palm_offset) and 'gone' (width - 2 squeeze).
+        threshold = width + self.grip.palm_offset - self.grip.squeeze
+        if hand_separation(obs) < threshold:
+            if self.closed_since is None:
+                self.closed_since = obs.time
+            return obs.time - self.closed_since >= self.grip.lost_debounce
+        self.closed_since = None
+        return False

@@ -1,0 +1,80 @@
+"""Object-aware routes on the floor: waypoints that keep a clearance from every known stack.
+
+Stacks are discs (:class:`~skills.base.Obstacle`) inflated by the robot's
+footprint and a clearance.  A straight segment that crosses an inflated disc
+gets a detour waypoint beside the disc, on the side the segment passes; this is
+repeated on the new segments up to a small depth.  The towers of Humanoid Hanoi
+stand at least 0.9 m apart, so one or two detours are all a route ever needs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from skills.base import Obstacle
+
+Point = tuple[float, float]
+DETOUR_MARGIN = 0.10  # m beyond the inflated radius, so the detour point itself is clear
+MAX_DEPTH = 3
+
+
+def segment_distance(a: Point, b: Point, c: Point) -> tuple[float, np.ndarray]:
+    """Distance from ``c`` to the segment ``a``-``b`` and the closest point on it."""
+    a_, b_, c_ = np.asarray(a, float), np.asarray(b, float), np.asarray(c, float)
+    ab = b_ - a_
+    length2 = float(ab @ ab)
+    t = 0.0 if length2 < 1e-12 else float(np.clip((c_ - a_) @ ab / length2, 0.0, 1.0))
+    closest = a_ + t * ab
+    return float(np.linalg.norm(c_ - closest)), closest
+
+
+def first_blocking(
+    a: Point, b: Point, obstacles: Sequence[Obstacle], inflation: float
+) -> Obstacle | None:
+    """The obstacle nearest ``a`` whose inflated disc the segment crosses, if any."""
+    blocking = [
+        o
+        for o in obstacles
+        if segment_distance(a, b, (o.x, o.y))[0] < o.radius + inflation
+        # A disc that already holds a (or b) is being left (or approached): not blocking.
+        and math.dist(a, (o.x, o.y)) > o.radius + inflation
+        and math.dist(b, (o.x, o.y)) > o.radius + inflation
+    ]
+    return min(blocking, key=lambda o: math.dist(a, (o.x, o.y)), default=None)
+
+
+def plan_route(
+    start: Point, goal: Point, obstacles: Sequence[Obstacle], inflation: float, depth: int = 0
+) -> list[Point]:
+    """Waypoints after ``start`` ending at ``goal`` that clear every inflated disc."""
+    blocker = first_blocking(start, goal, obstacles, inflation)
+    if blocker is None or depth >= MAX_DEPTH:
+        return [goal]
+    centre = np.array([blocker.x, blocker.y])
+    _, closest = segment_distance(start, goal, (blocker.x, blocker.y))
+    away = closest - centre
+    if np.linalg.norm(away) < 1e-6:  # the segment runs through the centre: pass on its left
+        direction = np.asarray(goal, float) - np.asarray(start, float)
+        away = np.array([-direction[1], direction[0]])
+    away /= np.linalg.norm(away)
+    detour = centre + away * (blocker.radius + inflation + DETOUR_MARGIN)
+    via = (float(detour[0]), float(detour[1]))
+    return plan_route(start, via, obstacles, inflation, depth + 1) + plan_route(
+        via, goal, obstacles, inflation, depth + 1
+    )
+
+
+def route_clearance(
+    start: Point, waypoints: Sequence[Point], obstacles: Sequence[Obstacle]
+) -> float:
+    """Smallest gap (m) between the route's segments and any obstacle disc's edge."""
+    points = [start, *waypoints]
+    gaps = [
+        segment_distance(a, b, (o.x, o.y))[0] - o.radius
+        for a, b in zip(points, points[1:])
+        for o in obstacles
+    ]
+    return min(gaps, default=math.inf)

@@ -1,0 +1,66 @@
+"""Where the robot stands to pick or place at a tower: shared by the skills and the executor.
+
+The robot faces one of the four side faces of the stack (the one whose
+normal points closest to the robot), its pelvis ``standoff_distance`` from the
+stack's centre: the toes stay ``TOE_CLEARANCE`` short of the widest box, and
+the hands reach the box's centre line from there.
+"""
+
+from __future__ import annotations
+
+import math
+
+from skills.base import wrap_angle
+from skills.body import G1_BODY, BodyGeometry
+
+TOE_CLEARANCE = 0.06  # m between the toes and the stack's nearest face
+APPROACH_RUN = 0.45  # m of straight walk onto the standoff, facing the stack
+
+
+def standoff_distance(box_depth: float, body: BodyGeometry = G1_BODY) -> float:
+    """Pelvis-to-stack-centre distance for a stack whose widest box is ``box_depth`` deep."""
+    low, high = body.hand_forward
+    return min(max(box_depth / 2 + body.toe_reach + TOE_CLEARANCE, low), high)
+
+
+def approach_yaw(
+    tower_xy: tuple[float, float], tower_yaw: float, robot_xy: tuple[float, float]
+) -> float:
+    """Heading that faces the stack square-on from the side nearest the robot."""
+    bearing = math.atan2(tower_xy[1] - robot_xy[1], tower_xy[0] - robot_xy[0])
+    faces = [wrap_angle(tower_yaw + k * math.pi / 2) for k in range(4)]
+    return min(faces, key=lambda face: abs(wrap_angle(face - bearing)))
+
+
+def standoff_pose(
+    tower_xy: tuple[float, float],
+    tower_yaw: float,
+    box_size: float | tuple[float, float, float],
+    robot_xy: tuple[float, float],
+    body: BodyGeometry = G1_BODY,
+) -> tuple[float, float, float]:
+    """Where to stand (x, y, yaw) to pick from or place on the stack at ``tower_xy``.
+
+    ``box_size`` is the widest box of the stack (its depth towards the robot is
+    what matters; a scalar means a cube), ``tower_yaw`` the stack's (or box's)
+    yaw, ``robot_xy`` where the robot is now (it approaches from that side).
+
+    Example::
+
+        standoff_pose((2.0, 0.0), 0.0, 0.35, robot_xy=(0.0, 0.0))
+        # (1.635, 0.0, 0.0): 0.365 m in front of the stack, facing it
+    """
+    yaw = approach_yaw(tower_xy, tower_yaw, robot_xy)
+    depth = box_size if isinstance(box_size, int | float) else max(box_size[0], box_size[1])
+    distance = standoff_distance(float(depth), body)
+    return (
+        tower_xy[0] - distance * math.cos(yaw),
+        tower_xy[1] - distance * math.sin(yaw),
+        yaw,
+    )
+
+
+def approach_point(pose: tuple[float, float, float], run: float = APPROACH_RUN):
+    """The point ``run`` behind a standoff pose, from which the robot walks straight in."""
+    x, y, yaw = pose
+    return (x - run * math.cos(yaw), y - run * math.sin(yaw))
