@@ -7,7 +7,14 @@ import logging
 import typer
 
 from hanoi_tamp import __version__
-from hanoi_tamp.cli import plan_commands, wbc_commands, world_commands
+from hanoi_tamp.cli import (
+    bt_commands,
+    plan_commands,
+    run_commands,
+    trace_commands,
+    wbc_commands,
+    world_commands,
+)
 
 app = typer.Typer(
     name="hanoi-tamp",
@@ -19,6 +26,9 @@ app = typer.Typer(
 plan_commands.register(app)
 world_commands.register(app)
 wbc_commands.register(app)
+run_commands.register(app)
+trace_commands.register(app)
+bt_commands.register(app)
 
 
 def _version(value: bool) -> None:

@@ -1,0 +1,96 @@
+"""Preconditions, effects and grounding of ground actions over symbolic states."""
+
+import pytest
+
+from hanoi_tamp.execution.checks import apply_action, effect_failure, precondition_failure
+from hanoi_tamp.execution.grounding import ground, simple_standoff
+from hanoi_tamp.execution.world import BoxView, WorldView
+from hanoi_tamp.planning import GroundAction, SymbolicState, hanoi_problem, plan
+
+A = GroundAction
+
+
+def state(**towers):
+    return SymbolicState(["b1", "b2", "b3"], towers, "l1")
+
+
+def test_every_step_of_a_valid_plan_passes_its_preconditions():
+    current = SymbolicState.hanoi(3)
+    for action in plan(hanoi_problem(3), planner="recursion").plan.actions:
+        assert precondition_failure(action, current) is None, action
+        current = apply_action(action, current)
+    assert current.towers["l3"] == ["b3", "b2", "b1"]
+
+
+@pytest.mark.parametrize(
+    ("action", "needle"),
+    [
+        (A("unstack", ("b2", "b3", "l1")), "not on top"),
+        (A("pickup", ("b1", "l1")), "not on the floor"),
+        (A("unstack", ("b1", "b3", "l1")), "stands on b2"),
+        (A("putdown", ("b1", "l1")), "holds nothing"),
+        (A("pickup", ("b1", "l2")), "robot is at l1"),
+        (A("locomotion", ("l1", "nowhere")), "not perceived"),
+    ],
+)
+def test_failed_preconditions_say_why(action, needle):
+    s = state(l1=["b3", "b2", "b1"], l2=[], l3=[])
+    reason = precondition_failure(action, s)
+    assert reason is not None and needle in reason
+
+
+def test_stack_obeys_the_size_rule_given():
+    s = SymbolicState(["b1", "b2", "b3"], {"l1": ["b1"], "l2": ["b2"]}, "l1", "b3")
+    action = A("stack", ("b3", "b1", "l1"))
+    assert "size rule" in precondition_failure(action, s)
+    assert precondition_failure(action, s, rule={("b3", "b1")}) is None
+
+
+def test_locomotion_does_not_require_robot_at_from():
+    s = state(l1=["b3", "b2", "b1"], l2=[], l3=[])
+    assert precondition_failure(A("locomotion", ("l3", "l2")), s) is None
+
+
+def test_effect_check_sees_a_box_knocked_off_elsewhere():
+    before = SymbolicState(["b1", "b2"], {"l1": ["b2", "b1"], "l2": []}, "l1")
+    action = A("unstack", ("b1", "b2", "l1"))
+    expected = apply_action(action, before)
+    observed = SymbolicState(["b1", "b2"], {"l1": [], "l2": [], "spot-b2": ["b2"]}, "l1", "b1")
+    reason = effect_failure(expected, observed, action)
+    assert "l1 has []" in reason and "spot-b2" in reason
+    assert effect_failure(expected, expected, action) is None
+
+
+def _view(holding=None):
+    towers = {"l1": ["b2"], "l2": [] if holding else ["b1"]}
+    s = SymbolicState(["b1", "b2"], towers, "l1", holding, ["origin"])
+    boxes = {
+        "b1": BoxView("b1", (0.3, 0.0, 0.9), 0.0, (0.27, 0.28, 0.26)),
+        "b2": BoxView("b2", (2.0, 0.0, 0.15), 0.1, (0.33, 0.34, 0.3)),
+    }
+    locations = {"l1": (2.0, 0.0, 0.0), "l2": (0.0, 2.0, 1.57), "origin": (0.0, 0.0, 0.0)}
+    return WorldView(0.0, s, (0.0, 0.0, 0.0), locations, boxes)
+
+
+def test_grounding_maps_actions_to_skills_and_params():
+    view = _view(holding="b1")
+    walk = ground(A("locomotion", ("origin", "l1")), view, [A("stack", ("b1", "b2", "l1"))])
+    assert walk.kind == "goto_with_box"
+    assert walk.params["box"] == "b1"
+    # The standoff accounts for the widest box of the stack: b2, 0.34 m deep.
+    assert walk.params["target"][0] == pytest.approx(2.0 - (0.25 + 0.17), abs=1e-3)
+    place = ground(A("stack", ("b1", "b2", "l1")), view)
+    assert place.kind == "place" and place.params["onto"] == "b2"
+    assert place.params["location"] == (2.0, 0.0, 0.1)  # the under box's perceived pose
+    assert place.releases == "b1"
+    put = ground(A("putdown", ("b1", "l2")), view)
+    assert put.params["location"] == (0.0, 2.0, 1.57) and put.params["onto"] is None
+    empty = _view()
+    assert ground(A("locomotion", ("l1", "origin")), empty).params["target"] == (0.0, 0.0, 0.0)
+    pick = ground(A("unstack", ("b2", "b3", "l1")), empty)
+    assert pick.kind == "pickup" and pick.grasps == "b2"
+
+
+def test_standoff_faces_the_stack():
+    x, y, yaw = simple_standoff((2.0, 0.0), 0.0, (0.3, 0.3, 0.3), (0.0, 0.0))
+    assert (x, y, yaw) == pytest.approx((1.6, 0.0, 0.0))
