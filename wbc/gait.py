@@ -40,8 +40,6 @@ class GaitConfig:
     max_turn: float = 0.55  # rad per step
     step_adjust: float = 1.0  # share of the predicted DCM error at touchdown added to a step
     max_adjust: float = 0.15  # m
-    step_adjust: float = 1.0  # share of the predicted DCM error at touchdown added to a step
-    max_adjust: float = 0.15  # m
 
 
 @dataclass
@@ -54,12 +52,20 @@ class GaitState:
     swing_vel: np.ndarray | None = None
     swing_acc: np.ndarray | None = None
     swing_yaw: float = 0.0
+    heading: float = 0.0  # planned: the mean of the feet's planned yaws (swing foot in flight)
+    heading_rate: float = 0.0
+    heading_acc: float = 0.0
     dcm_ref: np.ndarray = field(default_factory=lambda: np.zeros(2))
     dcm_ref_dot: np.ndarray = field(default_factory=lambda: np.zeros(2))
     support_center: np.ndarray = field(default_factory=lambda: np.zeros(2))
     phase: str = "stand"
     touchdown: str | None = None  # foot that landed this tick
     liftoff: str | None = None
+
+
+def wrap(angle: float) -> float:
+    """The angle in [-pi, pi)."""
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)
 
 
 def min_jerk(t: float) -> tuple[float, float, float]:
@@ -197,9 +203,13 @@ class Gait:
     def _state(self, velocity: np.ndarray, omega: float) -> GaitState:
         cfg = self.config
         period = cfg.single_support + cfg.double_support
+        left, right = self.feet["left"].yaw, self.feet["right"].yaw
+        heading = left + 0.5 * wrap(right - left)
         if self.phase == "stand":
             center = self._support_center()
-            return GaitState(("left", "right"), dcm_ref=center, support_center=center)
+            return GaitState(
+                ("left", "right"), dcm_ref=center, support_center=center, heading=heading
+            )
         # VRP segments: the current one, then the predicted footsteps.
         stance = self.stance_side
         plan_velocity = np.zeros(3) if self.stopping else velocity
@@ -238,6 +248,7 @@ class Gait:
             dcm_ref_dot=ref_dot,
             support_center=self.feet[stance].xy,
             phase=self.phase,
+            heading=heading,
         )
         if self.phase == "single":
             swing = OTHER[stance]
@@ -256,5 +267,10 @@ class Gait:
             state.swing_pos = np.array([xy[0], xy[1], z])
             state.swing_vel = np.array([vxy[0], vxy[1], vz])
             state.swing_acc = np.array([axy[0], axy[1], az])
-            state.swing_yaw = start.yaw + s * (goal.yaw - start.yaw)
+            turn = wrap(goal.yaw - start.yaw)
+            state.swing_yaw = start.yaw + s * turn
+            stance_yaw = self.feet[stance].yaw
+            state.heading = stance_yaw + 0.5 * wrap(state.swing_yaw - stance_yaw)
+            state.heading_rate = 0.5 * sd * turn / duration
+            state.heading_acc = 0.5 * sdd * turn / duration**2
         return state

@@ -33,6 +33,9 @@ class WBCConfig:
 
     dcm_gain: float = 6.0  # 1/s; lower gains let stepping drift sideways within 10 s
     com_integral: float = 0.5  # 1/s, rejects an unknown load's CoM shift
+    com_integral_limit: float = 0.05  # m
+    planned_heading: bool = True  # pelvis, torso and hands follow the planned heading and its rate
+    com_integral_heading: bool = True  # integrate in the heading frame (a held load turns with it)
     height_kp: float = 80.0
     height_kd: float = 18.0
     orient_kp: float = 100.0
@@ -62,6 +65,14 @@ class WBCConfig:
     pitch_rate: float = 0.6  # rad/s ramp of the torso pitch
     arm_rate: float = 2.0  # rad/s ramp of arm joint targets
     hand_rate: float = 0.6  # m/s ramp of hand targets
+    hand_force: bool = True  # hands: servo IK + Cartesian stiffness force, not a QP task
+    hand_stiffness: float = 2500.0  # N/m of the hand force towards its target
+    hand_force_max: float = 80.0  # N
+    hand_force_joints: int = 4  # proximal arm joints (shoulder, elbow) that exert it; the
+    # wrists only hold their servo targets, so the force does not twist the palms
+    load_estimation: bool = True  # estimate what the hands carry from the arm torques
+    load_filter: float = 1.0  # s, low-pass time constant of the load estimate
+    max_hand_load: float = 4.0  # kg per hand
 
 
 def orientation_error(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
@@ -113,6 +124,7 @@ class ModelBasedWBC(WholeBodyController):
         self.estimator = BaseEstimator(self.robot)
         self.gait = Gait(gait)
         self.kd = np.asarray(robot_spec.kd, dtype=float)
+        self.kp = np.asarray(robot_spec.kp, dtype=float)
         self.joint_damping = np.array([j.damping for j in robot_spec.joints])
         self.torque_limits = np.asarray(robot_spec.torque_limits, dtype=float)
         self.nominal_q = np.asarray(robot_spec.standing_q, dtype=float)
@@ -181,6 +193,7 @@ class ModelBasedWBC(WholeBodyController):
         self.com_integral = np.zeros(2)
         self._dcm_error = np.zeros(2)
         self._last_qdd: np.ndarray | None = None
+        self.hand_load = {side: 0.0 for side in SIDES}  # kg, estimated, at each hand point
         self._jacobians: dict[str, np.ndarray] = {}
         self.heading = float(np.mean([p.yaw for p in feet.values()]))
         self._last = JointTargets(proprio.q.copy())
@@ -248,24 +261,51 @@ class ModelBasedWBC(WholeBodyController):
             pose = self.gait.feet[gait.touchdown]
             pose.xy = robot.sole(gait.touchdown)[:2].copy()
         v = robot.data.qvel.copy()
-        feet_yaw = [yaw_of(robot.rotation(robot.foot[s])) for s in SIDES]
-        self.heading = float(np.arctan2(np.sin(feet_yaw).sum(), np.cos(feet_yaw).sum()))
+        self._hand_jacobians: dict[str, np.ndarray] = {}
+        if cfg.load_estimation:
+            self._estimate_load(proprio)
+        heading_rate = heading_acc = 0.0
+        if cfg.planned_heading:
+            self.heading = gait.heading
+            heading_rate, heading_acc = gait.heading_rate, gait.heading_acc
+        else:
+            feet_yaw = [yaw_of(robot.rotation(robot.foot[s])) for s in SIDES]
+            self.heading = float(np.arctan2(np.sin(feet_yaw).sum(), np.cos(feet_yaw).sum()))
 
         tasks: list[tsid.Task] = []
         # CoM: DCM feedback picks the ZMP, the LIPM gives the acceleration.
         J_com = robot.com_jacobian()
         com = robot.com()
+        M, bias = robot.M, robot.bias
+        loads = {side: m for side, m in self.hand_load.items() if m > 0.05}
+        if loads:
+            # What the hands carry, as point masses at the hand points: in the dynamics (so
+            # the torques hold it) and in the CoM that balance moves over the feet.
+            M, bias = M.copy(), bias.copy()
+            total = robot.mass
+            com = com * robot.mass
+            J_com = J_com * robot.mass
+            for side, m in loads.items():
+                J = self._hand_jacobian(side)[:3]
+                M += m * J.T @ J
+                bias += m * GRAVITY * J[2]
+                com += m * robot.hand_point(side)
+                J_com += m * J
+                total += m
+            com, J_com = com / total, J_com / total
         com_vel = J_com @ v
         dcm = com[:2] + com_vel[:2] / omega
         dcm_error = dcm - gait.dcm_ref
         self._dcm_error = dcm_error
-        self.com_integral += cfg.com_integral * dcm_error * dt
-        self.com_integral = np.clip(self.com_integral, -0.05, 0.05)
+        rot2 = self._heading_rotation()[:2, :2] if cfg.com_integral_heading else np.eye(2)
+        self.com_integral += cfg.com_integral * (rot2.T @ dcm_error) * dt
+        lim = cfg.com_integral_limit
+        self.com_integral = np.clip(self.com_integral, -lim, lim)
         zmp = (
             gait.dcm_ref
             - gait.dcm_ref_dot / omega
             + (1 + cfg.dcm_gain / omega) * dcm_error
-            + self.com_integral
+            + rot2 @ self.com_integral
         )
         zmp = self._clip_to_support(zmp, gait.stance)
         com_acc = omega**2 * (com[:2] - zmp) - self._drift("com", J_com, v)[:2]
@@ -283,7 +323,13 @@ class ModelBasedWBC(WholeBodyController):
         ):
             J = robot.jacobian(body)[3:]
             err = orientation_error(rpy_matrix(0.0, pitch, self.heading), robot.rotation(body))
-            acc = cfg.orient_kp * err - cfg.orient_kd * (J @ v) - self._drift(name, J, v)
+            turning = np.array([0.0, 0.0, heading_rate])
+            acc = (
+                cfg.orient_kp * err
+                + cfg.orient_kd * (turning - J @ v)
+                + np.array([0.0, 0.0, heading_acc])
+                - self._drift(name, J, v)
+            )
             tasks.append(tsid.Task(name, J, acc, weight))
         # Swing foot.
         contacts: list[tsid.Contact] = []
@@ -319,15 +365,24 @@ class ModelBasedWBC(WholeBodyController):
         heading_rot = self._heading_rotation()
         hand_sides = set(self.hand_ref)
         hand_ik: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        hand_force: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for side, target in self.hand_ref.items():
-            J_full = robot.jacobian(robot.hand[side], robot.hand_offset[side])[:3]
+            J_full = self._hand_jacobian(side)[:3]
             goal = state.pos + heading_rot @ target
             acc = cfg.hand_kp * (goal - robot.hand_point(side)) - cfg.hand_kd * (J_full @ v)
             # Hands move with the arms and the waist only; legs and base keep balancing.
             J = J_full * self._reach_mask
             arm = np.array(self._arm_side_indices[side])
             hand_ik[side] = (arm, self._limb_ik(arm, J_full, goal - robot.hand_point(side)))
-            tasks.append(tsid.Task(f"hand_{side}", J, acc, cfg.w_hand))
+            if cfg.hand_force:
+                force = cfg.hand_stiffness * (goal - robot.hand_point(side))
+                norm = np.linalg.norm(force)
+                if norm > cfg.hand_force_max:
+                    force *= cfg.hand_force_max / norm
+                proximal = arm[: cfg.hand_force_joints]
+                hand_force[side] = (proximal, J_full[:, self.actuated[proximal]].T @ force)
+            else:
+                tasks.append(tsid.Task(f"hand_{side}", J, acc, cfg.w_hand))
         nv, nj = robot.nv, robot.nj
         posture_acc = cfg.posture_kp * (self.arm_ref - proprio.q) - cfg.posture_kd * proprio.qd
         J_post = np.zeros((nj, nv))
@@ -337,6 +392,11 @@ class ModelBasedWBC(WholeBodyController):
         for side in SIDES:
             if side not in hand_sides:
                 weights[self._arm_side_indices[side]] = cfg.w_arm
+            elif cfg.hand_force:
+                # The servos move these arms; the QP only plans them not accelerating.
+                arm = self._arm_side_indices[side]
+                weights[arm] = cfg.w_arm
+                posture_acc[arm] = -cfg.posture_kd * proprio.qd[arm]
         tasks.append(
             tsid.Task(
                 "posture", J_post * np.sqrt(weights)[:, None], posture_acc * np.sqrt(weights), 1.0
@@ -344,8 +404,8 @@ class ModelBasedWBC(WholeBodyController):
         )
 
         solution = tsid.solve(
-            robot.M,
-            robot.bias,
+            M,
+            bias,
             self.actuated,
             tasks,
             contacts,
@@ -368,7 +428,11 @@ class ModelBasedWBC(WholeBodyController):
             self._diag = diag
             return self._last
         diag.qp_status, diag.solve_ms = solution.status, solution.solve_ms
-        diag.tracking = {"dcm": diag.dcm_error, "height": abs(self.height_ref - base_z)}
+        diag.tracking = {
+            "dcm": diag.dcm_error,
+            "height": abs(self.height_ref - base_z),
+            "load_kg": sum(self.hand_load.values()),
+        }
         self._diag = diag
         self._last_qdd = solution.qdd
         qdd = solution.qdd[self.actuated]
@@ -389,6 +453,8 @@ class ModelBasedWBC(WholeBodyController):
             # Hand-held arms: the servos track the hand target's inverse kinematics.
             targets.q[arm] = q_goal
             targets.qd[arm] = 0.0
+        for arm, tau in hand_force.values():
+            targets.tau_ff[arm] += tau
         if swing_ik is not None and cfg.swing_position_control:
             # The swing leg is light and fast: its servos track the foot trajectory
             # kinematically at the physics rate, the QP torques only feed forward.
@@ -397,6 +463,47 @@ class ModelBasedWBC(WholeBodyController):
             targets.qd[joints] = qd_goal
         self._last = targets
         return targets
+
+    def _hand_jacobian(self, side: str) -> np.ndarray:
+        """6×nv Jacobian of a hand point at this tick's state (computed once per tick)."""
+        J = self._hand_jacobians.get(side)
+        if J is None:
+            J = self.robot.jacobian(self.robot.hand[side], self.robot.hand_offset[side])
+            self._hand_jacobians[side] = J
+        return J
+
+    def _estimate_load(self, proprio: Proprioception) -> None:
+        """What each hand carries (kg), from the torque its arm's servos exert beyond the model's.
+
+        The servos' torque follows from the last targets and the measured joints; the model
+        (without load) needs M q̈ + h + damping q̇ for the last planned accelerations.  The
+        wrench at the hand point that explains the difference (least squares over the arm's
+        joints) has the carried weight in its vertical force.
+        """
+        cfg, robot, last = self.config, self.robot, self._last
+        if last is None or last.tau_ff is None or self._last_qdd is None:
+            return
+        qd_target = np.zeros_like(proprio.qd) if last.qd is None else last.qd
+        alpha = min(1.0, self.control_dt / cfg.load_filter)
+        for side in SIDES:
+            arm = np.array(self._arm_side_indices[side])
+            dofs = self.actuated[arm]
+            applied = (
+                self.kp[arm] * (last.q[arm] - proprio.q[arm])
+                + self.kd[arm] * (qd_target[arm] - proprio.qd[arm])
+                + last.tau_ff[arm]
+            )
+            applied = np.clip(applied, -self.torque_limits[arm], self.torque_limits[arm])
+            needed = (
+                robot.M[dofs] @ self._last_qdd
+                + robot.data.qfrc_bias[dofs]
+                + self.joint_damping[arm] * proprio.qd[arm]
+            )
+            J = self._hand_jacobian(side)[:, dofs]  # 6×k
+            # Jᵀ w = needed - applied  (the external wrench w on the hand).
+            wrench = np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), J @ (needed - applied))
+            mass = float(np.clip(-wrench[2] / GRAVITY, 0.0, cfg.max_hand_load))
+            self.hand_load[side] += alpha * (mass - self.hand_load[side])
 
     def _limb_ik(self, joints: np.ndarray, jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
         """One damped least-squares step: joint positions of ``joints`` that remove ``error``."""
