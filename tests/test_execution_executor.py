@@ -1,5 +1,7 @@
 """The executor's decisions in the symbolic stand-in world: success, replans, budget, falls."""
 
+import math
+
 import py_trees
 import pytest
 
@@ -182,3 +184,33 @@ def test_tree_shape_and_text():
     assert isinstance(first, py_trees.composites.Sequence)
     assert [c.name for c in first.children] == ["preconditions", "ground", "run goto", "effects"]
     assert "run pickup" in tree_text(root)
+
+
+class _NearSighted(SymbolicWorld):
+    """Sees the boxes first when the robot faces l1, then remembers them (as perception does)."""
+
+    seen = False
+
+    def perceive(self):
+        if self.seen:
+            return super().perceive()
+        from hanoi_tamp.world.symbolic import PerceptionError
+
+        tx, ty, _ = self.towers["l1"]
+        x, y, yaw = self.pose
+        if abs(math.remainder(math.atan2(ty - y, tx - x) - yaw, 2 * math.pi)) > 0.5:
+            raise PerceptionError("boxes ['b1', 'b2', 'b3'] have never been seen")
+        self.seen = True
+        return super().perceive()
+
+    def look_targets(self):
+        x, y, _ = self.pose
+        return [(x, y, math.atan2(t[1] - y, t[0] - x)) for t in self.towers.values()]
+
+
+def test_unseen_boxes_at_the_start_make_the_robot_look_around():
+    world = _NearSighted.from_instance(INSTANCE)
+    goal = EpisodeGoal.from_problem(hanoi_problem(3))
+    result = Executor(world, goal, symbolic_skills(world)).run()
+    assert result.success, result.reason
+    assert result.skills[0].action == "(locomotion here look)"

@@ -192,15 +192,41 @@ class ExecutionContext:
         self.view = view
         return view, None
 
-    def wait_for_view(self) -> WorldView:
+    def wait_for_view(self, look_around: bool = True) -> WorldView:
+        """A complete view: wait for one, then (if the world offers) turn to look for boxes."""
         since = self.world.time
         while True:
             view, problem = self.try_perceive()
             if view is not None:
                 return view
             if self.world.time - since >= self.config.perception_wait:
+                view = self.look_around() if look_around else None
+                if view is not None:
+                    return view
                 raise EpisodeEnded(problem)
             self.idle()
+
+    def look_around(self) -> WorldView | None:
+        """Turn in place towards each place the world suggests until the view is complete."""
+        targets = getattr(self.world, "look_targets", None)
+        if targets is None or "goto" not in self.skills:
+            return None
+        for target in targets():
+            action = GroundAction("locomotion", ("here", "look"))
+            running = self.start_skill(SkillCall("goto", {"target": target}, action))
+            while not running.skill.status.done:
+                if self.world.time - running.start >= running.timeout:
+                    self.end_skill(running, "timeout", "looking around")
+                    return None
+                self.tick(running.skill.step(self.obs))
+            outcome = running.skill.status
+            self.end_skill(running, outcome.status.value, outcome.reason)
+            for _ in range(int(round(self.config.replan_settle / 0.02))):
+                self.idle()
+            view, _ = self.try_perceive()
+            if view is not None:
+                return view
+        return None
 
     # --- skills -----------------------------------------------------------
     def start_skill(self, call: SkillCall) -> RunningSkill:

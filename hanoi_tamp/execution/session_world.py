@@ -86,6 +86,12 @@ class SessionWorld:
         self.session.held_box = None  # seen away from the hands: it is no longer held
         return None
 
+    def look_targets(self) -> list[tuple[float, float, float]]:
+        """Poses that turn the robot, where it stands, towards each tower (from the prior map)."""
+        x, y, _ = self.session.percept.base_pose_2d
+        towers = self.session.percept.towers.values()
+        return [(x, y, math.atan2(t.y - y, t.x - x)) for t in towers]
+
     def perceive(self) -> WorldView:
         percept = self.session.percept
         perceived = symbolic_state_from_percept(percept, holding=self._still_held(percept))
