@@ -25,12 +25,20 @@ class BodyGeometry:
     """how far the heels reach behind the pelvis."""
     footprint_radius: float = 0.30
     """disc around the pelvis that holds the feet, knees and swinging arms."""
+    reach_pitch: float = 0.25
+    """rad of torso pitch when reaching for a box at chest height."""
+    max_reach_pitch: float = 0.40
+    """rad of torso pitch when reaching as low as the hands go."""
     hand_height: float = 0.10
     """preferred hand height above the pelvis when holding a box (chest level)."""
     hand_low: float = -0.14
     """lowest hand height relative to the pelvis the arms reach in a pitched squat."""
     hand_forward: tuple[float, float] = (0.28, 0.40)
-    """range of hand distances ahead of the pelvis that the arms reach with a box."""
+    """range of pelvis-to-box distances the skills stand at (see :mod:`skills.standoff`)."""
+    hand_reach: float = 0.50
+    """farthest the hands reach ahead of the pelvis at chest height, hands a box apart
+    (measured on the G1: 0.43-0.46 m at 0.10 m above the pelvis, 0.35-0.37 m at its height);
+    a target beyond it only pushes the box away."""
     max_box_width: float = 0.40
     """widest box that fits between the open hands."""
     min_box_width: float = 0.20

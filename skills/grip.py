@@ -21,15 +21,16 @@ from skills.base import Observation
 class GripConfig:
     """Hand placement (m) for holding a box; defaults for the G1."""
 
-    squeeze: float = 0.04
+    squeeze: float = 0.07
     """hands commanded this far inside the box's faces (measured: 3 kg holds through turns)."""
     open_margin: float = 0.06
     """hands this far outside the faces while reaching around a box."""
     palm_offset: float = 0.023
     """hand point behind the palm surface."""
-    carry_forward: float = 0.32
-    """hand distance ahead of the pelvis while carrying."""
-    carry_height: float = 0.10
+    carry_forward: float = 0.40
+    """hand distance ahead of the pelvis while carrying (drawn in closer, a box taken
+    from a stack swung out of the palms in the measured runs)."""
+    carry_height: float = 0.12
     """hand height above the pelvis while carrying."""
     lost_debounce: float = 0.2
     """s the hands must stay closed before the box counts as lost."""

@@ -1,0 +1,274 @@
+"""Pickup: take a perceived box with both hands and stand up holding it.
+
+Phases: wait for a fresh detection of the box; approach (a fine GoTo) if the
+box is beyond what the hands can make up; lower to the box's height with the
+hands open beside it (first beside its near half, then level with its centre);
+squeeze; lift by standing up and drawing the box to the chest; check the hands
+still hold it.  Failures name the reason: not perceived, yaw outside the
+grasp range, out of reach, hands closed on nothing, box slipped, timeout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from skills.base import Observation, Skill
+from skills.body import G1_BODY, BodyGeometry
+from skills.goto import GoTo, GoToConfig, GoToParams
+from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands
+from skills.reach import (
+    BoxGrasp,
+    HandServo,
+    Posture,
+    ReachError,
+    box_grasp,
+    hand_targets,
+    posture_for,
+)
+from skills.standoff import standoff_distance
+from wbc.directive import Directive
+
+
+@dataclass(frozen=True)
+class PickupConfig:
+    """Timings (s), tolerances (m, rad) of Pickup; defaults for the G1."""
+
+    max_yaw: float = math.radians(18.0)  # box yaw from square-on the hands accept
+    lateral_slack: float = 0.08  # m of sideways box offset the hands make up
+    forward_slack: float = 0.06  # m closer than the standoff distance the hands make up
+    reach_margin: float = 0.02  # m short of the hands' reach the box must be at the start
+    perception_wait: float = 3.0  # s to wait for a fresh detection of the box
+    fresh: float = 0.5  # s; a detection older than this is not fresh
+    lower_time: float = 3.0  # s to lower and bring the open hands beside the box
+    reach_time: float = 1.5  # s to bring the open hands level with the box's centre
+    squeeze_time: float = 1.5  # s to close the hands and let the grip settle
+    raise_time: float = 1.5  # s to raise the squeezed box off its support
+    raise_height: float = 0.12  # m the hands rise before drawing the box in (the box lags them)
+    lift_time: float = 5.0  # s to stand up with the box and draw it in
+    lift_check: float = 0.03  # m the box must rise to count as lifted
+    timeout: float = 40.0
+
+
+@dataclass(frozen=True)
+class PickupParams:
+    box: str
+
+
+class Pickup(Skill):
+    """Pick up ``params.box``; ends standing with the box held at the chest."""
+
+    name = "pickup"
+
+    def __init__(
+        self,
+        config: PickupConfig | None = None,
+        grip: GripConfig | None = None,
+        body: BodyGeometry = G1_BODY,
+        goto: GoToConfig | None = None,
+    ):
+        super().__init__()
+        self.config = config or PickupConfig()
+        self.grip = grip or GripConfig()
+        self.body = body
+        self.goto_config = goto or GoToConfig()
+        self.box = ""
+        self.phase = "perceive"
+        self.since = 0.0
+        self.grasp: BoxGrasp | None = None
+        self.posture: Posture | None = None
+        self.approach: GoTo | None = None
+        self.start_z = 0.0
+        self.loss = LossDetector(self.grip)
+        self.servo = HandServo()
+
+    def _start(self, obs: Observation, params: PickupParams) -> None:
+        self.box = params.box
+        self._enter("perceive", obs)
+
+    def _enter(self, phase: str, obs: Observation) -> None:
+        self.phase, self.since = phase, obs.time
+
+    def _in_phase(self, obs: Observation) -> float:
+        return obs.time - self.since
+
+    def hold_directive(self, obs: Observation) -> Directive:
+        if self.status.status.value == "success" and self.grasp is not None:
+            return Directive(stand=True, hands=hold_hands(self.grasp.width, self.grip))
+        if self.posture is not None and self.phase in ("squeeze", "lift"):
+            # Failed holding on: put the hands down gently at the current height.
+            return Directive(stand=True, base_height=self.posture.base_height)
+        return Directive(stand=True)
+
+    def _step(self, obs: Observation) -> Directive:
+        cfg = self.config
+        if self.elapsed(obs) > cfg.timeout:
+            self.fail(f"timeout after {cfg.timeout:.0f} s in phase {self.phase}")
+            return self.hold_directive(obs)
+        if self.grasp is not None and self.phase in ("lower", "reach"):
+            self._track_box(obs)
+        handler = getattr(self, f"_phase_{self.phase.replace(' ', '_')}")
+        return handler(obs)
+
+    def _track_box(self, obs: Observation) -> None:
+        """Re-express the box in the base frame every tick.
+
+        The pelvis moves back over the feet as the robot squats (~9 cm on the G1); the
+        box's believed world position stays put, so the hands follow the box, not a
+        frozen target.
+        """
+        if self.box in obs.boxes:
+            centre, _ = obs.box_in_base(self.box)
+            self.grasp = replace(self.grasp, centre=centre)
+
+    # --- phases ---------------------------------------------------------------
+    def _phase_perceive(self, obs: Observation) -> Directive:
+        cfg = self.config
+        box = obs.boxes.get(self.box)
+        if box is None or box.age > cfg.fresh:
+            if self._in_phase(obs) > cfg.perception_wait:
+                seen = "never seen" if box is None else f"last seen {box.age:.1f} s ago"
+                self.fail(f"box {self.box} not perceived ({seen})")
+            return Directive(stand=True)
+        grasp = box_grasp(obs, self.box)
+        if abs(grasp.yaw) > cfg.max_yaw:
+            self.fail(
+                f"box {self.box} is turned {math.degrees(grasp.yaw):.0f}° from square-on; "
+                f"the hands take up to ±{math.degrees(cfg.max_yaw):.0f}°"
+            )
+            return Directive(stand=True)
+        if not self.body.min_box_width <= grasp.width <= self.body.max_box_width:
+            self.fail(
+                f"box {self.box} is {grasp.width * 100:.0f} cm wide; the hands take "
+                f"{self.body.min_box_width * 100:.0f}-{self.body.max_box_width * 100:.0f} cm"
+            )
+            return Directive(stand=True)
+        try:
+            self.posture = posture_for(float(grasp.centre[2]), self.body)
+        except ReachError as error:
+            self.fail(f"target unreachable: {error}")
+            return Directive(stand=True)
+        self.grasp = grasp
+        distance = standoff_distance(grasp.depth, self.body)
+        # The stack below may hold the robot further back than this box's own standoff:
+        # anything up to what the hands reach (less the pelvis's drift back) will do.
+        too_close = grasp.centre[0] < distance - cfg.forward_slack
+        too_far = grasp.centre[0] > self.body.hand_reach - cfg.reach_margin
+        if abs(grasp.centre[1]) > cfg.lateral_slack or too_close or too_far:
+            self._start_approach(obs, grasp, distance)
+            return Directive(stand=True)
+        self.start_z = float(grasp.centre[2])
+        self._enter("lower", obs)
+        return self._phase_lower(obs)
+
+    def _start_approach(self, obs: Observation, grasp: BoxGrasp, distance: float) -> None:
+        if self.approach is not None:
+            self.fail(f"box {self.box} still out of the hands' range after an approach")
+            return
+        box = obs.boxes[self.box]
+        heading = obs.base_pose[2] + grasp.yaw
+        target = (
+            float(box.pos[0] - distance * math.cos(heading)),
+            float(box.pos[1] - distance * math.sin(heading)),
+            heading,
+        )
+        self.approach = GoTo(self.goto_config, self.body)
+        self.approach.start(obs, GoToParams(target))
+        self._enter("approach", obs)
+
+    def _phase_approach(self, obs: Observation) -> Directive:
+        directive = self.approach.step(obs)
+        outcome = self.approach.status
+        if outcome.done:
+            if outcome.status.value == "failure":
+                self.fail(f"approach failed: {outcome.reason}")
+            else:
+                self._enter("perceive", obs)
+        return directive
+
+    def _phase_lower(self, obs: Observation) -> Directive:
+        cfg, posture, grasp = self.config, self.posture, self.grasp
+        # Hands open beside the near half of the box first, so they never come down on it.
+        near = grasp.centre[0] - grasp.depth / 4
+        hands = hand_targets(grasp, posture, self.grip, -self.grip.open_margin, forward=near)
+        if self._in_phase(obs) > cfg.lower_time:
+            self._enter("reach", obs)
+        return self._posture(obs, posture, hands)
+
+    def _phase_reach(self, obs: Observation) -> Directive:
+        cfg, posture, grasp = self.config, self.posture, self.grasp
+        hands = hand_targets(grasp, posture, self.grip, -self.grip.open_margin)
+        if self._in_phase(obs) > cfg.reach_time:
+            self._enter("squeeze", obs)
+        return self._posture(obs, posture, hands)
+
+    def _phase_squeeze(self, obs: Observation) -> Directive:
+        cfg, posture, grasp = self.config, self.posture, self.grasp
+        hands = hand_targets(grasp, posture, self.grip, self.grip.squeeze)
+        if self._in_phase(obs) > cfg.squeeze_time:
+            if self.loss.lost(obs, grasp.width) or hand_separation(obs) < grasp.width:
+                self.fail(
+                    f"hands closed on nothing: {hand_separation(obs) * 100:.0f} cm apart "
+                    f"for a {grasp.width * 100:.0f} cm box"
+                )
+                return self.hold_directive(obs)
+            self._enter("raise", obs)
+        return self._posture(obs, posture, hands)
+
+    def _phase_raise(self, obs: Observation) -> Directive:
+        # Lift the box clear of its support before drawing it in: dragged across the box
+        # below, it slips out of the squeeze.
+        cfg, posture, grasp = self.config, self.posture, self.grasp
+        if self.loss.lost(obs, grasp.width):
+            self.fail("box slipped out of the hands while raising it")
+            return self.hold_directive(obs)
+        if self._in_phase(obs) > cfg.raise_time:
+            self._enter("lift", obs)
+        raised = replace(posture, hand_z=posture.hand_z + cfg.raise_height)
+        return self._posture(
+            obs, posture, hand_targets(grasp, raised, self.grip, self.grip.squeeze)
+        )
+
+    def _phase_lift(self, obs: Observation) -> Directive:
+        cfg, grasp = self.config, self.grasp
+        if self.loss.lost(obs, grasp.width):
+            self.fail("box slipped out of the hands while lifting")
+            return self.hold_directive(obs)
+        if self._in_phase(obs) > cfg.lift_time:
+            box = obs.boxes.get(self.box)
+            risen = None if box is None else float(box.pos[2]) - self.start_z
+            if risen is not None and box.age < 1.0 and risen < cfg.lift_check:
+                self.fail(f"box did not come up with the hands (rose {risen * 100:.1f} cm)")
+                return self.hold_directive(obs)
+            self.succeed()
+            return self.hold_directive(obs)
+        # Stand up with the box where it is (first half), then draw it in (second half):
+        # drawn in while still low, it swings out of the palms.
+        t = self._in_phase(obs) / cfg.lift_time
+        rise = min(1.0, t / 0.45)
+        draw = min(1.0, max(0.0, (t - 0.5) / 0.4))
+        start = self.posture
+        carry = hold_hands(grasp.width, self.grip)
+        raised = replace(start, hand_z=start.hand_z + cfg.raise_height)
+        grip_now = hand_targets(grasp, raised, self.grip, self.grip.squeeze)
+        hands = {}
+        for side in carry:
+            (x0, y0, z0), (x1, y1, z1) = grip_now[side], carry[side]
+            # The hands keep their height in the world while the pelvis rises under them.
+            z = max(z0 - rise * (self.body.nominal_height - start.base_height), z1)
+            hands[side] = (x0 + draw * (x1 - x0), y0 + draw * (y1 - y0), z)
+        height = start.base_height + rise * (self.body.nominal_height - start.base_height)
+        return Directive(
+            stand=True,
+            base_height=height,
+            base_pitch=start.base_pitch * (1 - rise),
+            hands=self.servo.command(obs, hands),
+        )
+
+    def _posture(self, obs: Observation, posture: Posture, hands: dict) -> Directive:
+        return Directive(
+            stand=True,
+            base_height=posture.base_height,
+            base_pitch=posture.base_pitch,
+            hands=self.servo.command(obs, hands),
+        )

@@ -1,0 +1,126 @@
+"""Reaching a box with both hands: posture from the box height, and where the hands go.
+
+Shared by Pickup (a perceived box) and Place (the held box over its target).
+The pelvis is lowered so the hands meet the box at chest level; when the pelvis
+cannot go lower, the hands go below it and the torso pitches forward (arms
+reach further down and forward that way).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from skills.base import Observation, wrap_angle
+from skills.body import G1_BODY, BodyGeometry
+from skills.grip import GripConfig, squeeze_hands
+
+
+class ReachError(ValueError):
+    """The box is where the hands cannot get to; the message says why and what would be."""
+
+
+@dataclass(frozen=True)
+class Posture:
+    """Pelvis height (m), torso pitch (rad) and the hands' height above the pelvis (m)."""
+
+    base_height: float
+    base_pitch: float
+    hand_z: float
+
+
+def posture_for(centre_height: float, body: BodyGeometry = G1_BODY) -> Posture:
+    """The posture that puts the hands at ``centre_height`` above the floor.
+
+    Raises :class:`ReachError` below the lowest reach.
+    """
+    height = min(max(centre_height - body.hand_height, body.min_height), body.nominal_height)
+    hand_z = centre_height - height
+    if hand_z < body.hand_low - 1e-9:
+        lowest = body.min_height + body.hand_low
+        raise ReachError(
+            f"box centre {centre_height:.2f} m above the floor is below the hands' reach "
+            f"(lowest {lowest:.2f} m)"
+        )
+    # A forward pitch carries the shoulders, and so the hands, forward: measured on the
+    # G1, 0.3 rad reaches 0.49 m ahead of the pelvis at chest height against 0.46 m
+    # upright, which is what the ~10 cm the pelvis moves back while reaching costs.
+    # Hands below chest level pitch further.
+    below = max(0.0, body.hand_height - hand_z)
+    span = body.hand_height - body.hand_low
+    pitch = body.reach_pitch + (body.max_reach_pitch - body.reach_pitch) * min(below / span, 1.0)
+    return Posture(height, pitch, hand_z)
+
+
+@dataclass(frozen=True)
+class BoxGrasp:
+    """A box as the hands see it: centre in the base frame, width between the hands, depth."""
+
+    centre: np.ndarray  # (3,) x, y in the base frame, z above the floor
+    yaw: float  # rad, of the grasped faces relative to the heading, within ±45°
+    width: float  # m, between the squeezed faces
+    depth: float  # m, along the heading
+    height: float  # m, vertical edge
+
+
+def box_grasp(obs: Observation, name: str) -> BoxGrasp:
+    """The perceived box in the grasp's terms (which faces the hands close on)."""
+    centre, yaw = obs.box_in_base(name)
+    size = obs.boxes[name].size
+    # The faces square to the heading are the nearest multiple of 90° away.
+    quarter = round(yaw / (math.pi / 2))
+    rel = wrap_angle(yaw - quarter * math.pi / 2)
+    along_x, along_y = (size[0], size[1]) if quarter % 2 == 0 else (size[1], size[0])
+    return BoxGrasp(centre, rel, float(along_y), float(along_x), float(size[2]))
+
+
+def hand_targets(
+    grasp: BoxGrasp,
+    posture: Posture,
+    grip: GripConfig,
+    inset: float,
+    forward: float | None = None,
+    reach: float = G1_BODY.hand_reach,
+) -> dict:
+    """Hands on the box's side faces (``inset`` > 0 squeezes), rotated with the box's yaw."""
+    x = min(grasp.centre[0] if forward is None else forward, reach)
+    base = squeeze_hands(grasp.width, 0.0, posture.hand_z, inset)
+    c, s = math.cos(grasp.yaw), math.sin(grasp.yaw)
+    hands = {}
+    for side, (_, y, z) in base.items():
+        # Rotate the hand offsets about the box centre so both palms meet their faces.
+        hands[side] = (float(x - s * y), float(grasp.centre[1] + c * y), float(z))
+    return hands
+
+
+class HandServo:
+    """Closes the gap between commanded and measured hand height.
+
+    Holding a box, the hands sit a few cm off their height targets (the load and the
+    arm servos' compliance); the skill corrects the targets it sends by the integral
+    of the measured error.  Sideways is left alone (there the gap is the squeeze),
+    and so is forward (a hand short of its target would push the box away).
+    """
+
+    def __init__(self, gain: float = 1.5, limit: float = 0.08):
+        self.gain = gain  # 1/s
+        self.limit = limit  # m
+        self.offset = {"left": np.zeros(3), "right": np.zeros(3)}
+        self.time: float | None = None
+
+    def command(self, obs: Observation, desired: dict) -> dict:
+        dt = 0.0 if self.time is None else obs.time - self.time
+        self.time = obs.time
+        out = {}
+        for side, target in desired.items():
+            measured = obs.diagnostics.hands.get(side)
+            if measured is not None:
+                error = np.asarray(target) - np.asarray(measured)
+                error[:2] = 0.0  # forward: a hand short of its target would push the box
+                self.offset[side] = np.clip(
+                    self.offset[side] + self.gain * error * dt, -self.limit, self.limit
+                )
+            out[side] = tuple(float(v) for v in np.asarray(target) + self.offset[side])
+        return out
