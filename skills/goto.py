@@ -42,10 +42,11 @@ class GoToConfig:
     turn_first: float = 0.35  # rad; larger heading errors are turned out in place before walking
     waypoint_radius: float = 0.15  # m; an intermediate waypoint counts as passed
     fine_radius: float = 0.25  # m; closer than this to the target: turn to yaw, fine steps
-    tolerance_pos: float = 0.03  # m; arrival tolerance
-    tolerance_yaw: float = math.radians(3.0)
+    tolerance_pos: float = 0.05  # m; arrival tolerance (3 cm did not converge: steps are coarser)
+    tolerance_yaw: float = math.radians(4.0)
     settle_time: float = 0.8  # s of standing before the arrival is checked
-    max_fine_tries: int = 4
+    max_fine_tries: int = 6
+    forward_undershoot: float = 0.7  # share of a forward fine correction commanded
     fine_min_time: float = 1.0  # s; a fine correction lasts at least this (two steps)
     clearance: float = 0.15  # m between the robot's footprint and any stack
     timeout_per_m: float = 12.0  # s of timeout per metre of route, plus timeout_base
@@ -65,7 +66,9 @@ class GoToWithBoxParams:
     box_depth: float = 0.30  # m, its extent along the robot's heading
 
 
-CARRY_CONFIG = GoToConfig(max_speed=0.20, max_turn_rate=0.45, fine_speed=0.08, back_speed=0.10)
+CARRY_CONFIG = GoToConfig(
+    max_speed=0.20, max_turn_rate=0.45, fine_speed=0.08, back_speed=0.10, tolerance_pos=0.06
+)
 
 
 @dataclass
@@ -177,7 +180,10 @@ class GoTo(Skill):
                     self._enter("settle", obs)
                     return self._stand(obs)
                 duration = max(cfg.fine_min_time, distance / cfg.fine_speed, abs(yaw_error) / 0.2)
-                leg.command = (local[0] / duration, local[1] / duration, yaw_error / duration)
+                # Forward corrections aim short: stopping adds a little travel, and the
+                # target is usually in front of a stack.
+                forward = local[0] * (cfg.forward_undershoot if local[0] > 0 else 1.0)
+                leg.command = (forward / duration, local[1] / duration, yaw_error / duration)
                 leg.until = obs.time + duration
             if obs.time >= leg.until:
                 self._enter("settle", obs)

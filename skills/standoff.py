@@ -13,7 +13,9 @@ import math
 from skills.base import wrap_angle
 from skills.body import G1_BODY, BodyGeometry
 
-TOE_CLEARANCE = 0.05  # m between the toes and the stack's nearest face
+TOE_CLEARANCE = (
+    0.08  # m between the toes and the stack's nearest face (fine steps overshoot a few cm)
+)
 APPROACH_RUN = 0.45  # m of straight walk onto the standoff, facing the stack
 
 

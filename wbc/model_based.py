@@ -64,13 +64,15 @@ class WBCConfig:
     height_rate: float = 0.25  # m/s ramp of the base height
     pitch_rate: float = 0.6  # rad/s ramp of the torso pitch
     arm_rate: float = 2.0  # rad/s ramp of arm joint targets
-    hand_rate: float = 0.6  # m/s ramp of hand targets
+    # m/s ramp of hand targets; measured: at 0.6 the G1 tipped over backwards when its
+    # hands were sent 0.37 m forward at once
+    hand_rate: float = 0.2
     hand_force: bool = True  # hands: servo IK + Cartesian stiffness force, not a QP task
     hand_stiffness: float = 2500.0  # N/m of the hand force towards its target
     hand_force_max: float = 80.0  # N
     hand_force_joints: int = 4  # proximal arm joints (shoulder, elbow) that exert it; the
     # wrists only hold their servo targets, so the force does not twist the palms
-    load_estimation: bool = True  # estimate what the hands carry from the arm torques
+    load_estimation: bool = False  # estimate what the hands carry from the arm torques
     load_filter: float = 1.0  # s, low-pass time constant of the load estimate
     max_hand_load: float = 4.0  # kg per hand
 

@@ -70,6 +70,25 @@ def pedestal_with_box_hook(
     return hook
 
 
+def pedestal_hook(
+    x: float, y: float, top_height: float, footprint: tuple[float, float] = (0.30, 0.30)
+) -> Callable[[mujoco.MjSpec], None]:
+    """A scene hook adding a static pedestal (a table to place boxes on) at (x, y)."""
+    if not top_height > 0:
+        raise BadInputError(f"pedestal top_height must be > 0 m, got {top_height}")
+
+    def hook(spec: mujoco.MjSpec) -> None:
+        body = spec.worldbody.add_body(name=PEDESTAL, pos=[x, y, top_height / 2])
+        body.add_geom(
+            name=PEDESTAL,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[footprint[0] / 2, footprint[1] / 2, top_height / 2],
+            rgba=[0.55, 0.55, 0.58, 1],
+        )
+
+    return hook
+
+
 _NAMES: dict[str, tuple[list[str], list[str]]] = {}
 
 

@@ -1,0 +1,286 @@
+"""Place: set the held box down upright at a location, on the floor or on a perceived box.
+
+Phases: approach (a fine GoTo-with-box) if the target is beyond what the hands
+can make up; lower the body and bring the box over the target with its bottom
+clear of the support; descend until it rests; open the hands; draw them back
+and up; stand; step straight back from the stack; then check with perception
+that the box is where it was meant to go.  The box's yaw is turned to the
+target's (mod 90°) by rotating the hands about the box's centre.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from skills.base import Observation, Skill, wrap_angle
+from skills.body import G1_BODY, BodyGeometry
+from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
+from skills.grip import GripConfig, LossDetector, hold_hands, squeeze_hands
+from skills.reach import HandServo, Posture, ReachError, posture_for
+from skills.standoff import standoff_distance
+from wbc.directive import Directive
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class PlaceConfig:
+    """Timings (s), clearances and tolerances (m, rad) of Place; defaults for the G1."""
+
+    lateral_slack: float = 0.08  # m of sideways target offset the hands make up
+    forward_slack: float = 0.06  # m closer than the standoff the hands make up
+    reach_margin: float = 0.02  # m short of the hands' reach the target must be
+    clearance: float = 0.04  # m between the box's bottom and the support while moving over
+    release_gap: float = 0.005  # m above the support at release
+    contact_lag: float = 0.015  # m the hands lag their height target once the box rests
+    lower_time: float = 3.5  # s to lower the body and bring the box over the target
+    descend_time: float = 2.0  # s to set the box down
+    release_time: float = 1.0  # s to open the hands
+    withdraw_time: float = 2.0  # s to draw the open hands back
+    rise_time: float = 2.5  # s to stand up
+    step_back: float = 0.30  # m to step back from the stack
+    step_back_speed: float = 0.10  # m/s
+    verify_wait: float = 3.0  # s to wait for a fresh detection of the placed box
+    fresh: float = 0.5  # s; older detections are not fresh
+    position_tolerance: float = 0.06  # m; a placed box further off than this failed
+    height_tolerance: float = 0.05  # m
+    timeout: float = 60.0
+
+
+@dataclass(frozen=True)
+class PlaceParams:
+    box: str  # the held box
+    location: Pose  # (x, y, yaw): the tower location, or the perceived pose of the box below
+    onto: str | None = None  # the box to stack onto; None: on the floor
+    support_height: float | None = None  # m; a known surface (a table) instead of the floor
+
+
+class Place(Skill):
+    """Set ``params.box`` down at ``params.location``; ends standing clear of the stack."""
+
+    name = "place"
+
+    def __init__(
+        self,
+        config: PlaceConfig | None = None,
+        grip: GripConfig | None = None,
+        body: BodyGeometry = G1_BODY,
+        goto: GoToConfig | None = None,
+    ):
+        super().__init__()
+        self.config = config or PlaceConfig()
+        self.grip = grip or GripConfig()
+        self.body = body
+        self.goto_config = goto or CARRY_CONFIG
+        self.params: PlaceParams | None = None
+        self.phase = "plan"
+        self.since = 0.0
+        self.size = np.full(3, 0.3)
+        self.support = 0.0
+        self.posture: Posture | None = None
+        self.approach: GoToWithBox | None = None
+        self.loss = LossDetector(self.grip)
+        self.servo = HandServo()
+        self.step_back_from: tuple[float, float] | None = None
+        self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
+
+    # --- bookkeeping ----------------------------------------------------------------
+    def _start(self, obs: Observation, params: PlaceParams) -> None:
+        self.params = params
+        self._enter("plan", obs)
+
+    def _enter(self, phase: str, obs: Observation) -> None:
+        self.phase, self.since = phase, obs.time
+
+    def _in_phase(self, obs: Observation) -> float:
+        return obs.time - self.since
+
+    @property
+    def width(self) -> float:
+        return float(self.size[1])
+
+    def hold_directive(self, obs: Observation) -> Directive:
+        if self.phase in ("plan", "approach", "lower", "descend"):
+            return Directive(stand=True, hands=hold_hands(self.width, self.grip))
+        return Directive(stand=True)
+
+    def _step(self, obs: Observation) -> Directive:
+        if self.elapsed(obs) > self.config.timeout:
+            self.fail(f"timeout after {self.config.timeout:.0f} s in phase {self.phase}")
+            return self.hold_directive(obs)
+        if self.phase in ("approach", "lower", "descend") and self.loss.lost(obs, self.width):
+            self.fail(f"lost the box before setting it down (phase {self.phase})")
+            return Directive(stand=True)
+        return getattr(self, f"_phase_{self.phase.replace(' ', '_')}")(obs)
+
+    # --- geometry -------------------------------------------------------------------
+    def _target_in_base(self, obs: Observation) -> tuple[np.ndarray, float]:
+        """The box's target centre (base frame, z above the floor) and yaw offset."""
+        x, y, yaw = self.params.location
+        centre = obs.to_base((x, y, self.support + self.size[2] / 2))
+        # Square the box to the target: the nearest multiple of 90° to the yaw difference.
+        rel = wrap_angle(yaw - obs.base_pose[2])
+        rel = wrap_angle(rel - round(rel / (math.pi / 2)) * math.pi / 2)
+        return centre, rel
+
+    def _hands(self, centre: np.ndarray, yaw: float, hand_z: float, inset: float) -> dict:
+        """Hands on the box's side faces around ``centre`` (base frame), turned by ``yaw``."""
+        x = min(float(centre[0]), self.body.hand_reach)
+        base = squeeze_hands(self.width, 0.0, hand_z, inset)
+        c, s = math.cos(yaw), math.sin(yaw)
+        return {
+            side: (x - s * hy, float(centre[1]) + c * hy, z) for side, (_, hy, z) in base.items()
+        }
+
+    # --- phases ---------------------------------------------------------------------
+    def _phase_plan(self, obs: Observation) -> Directive:
+        cfg, params = self.config, self.params
+        held = obs.boxes.get(params.box)
+        if held is not None:
+            self.size = np.asarray(held.size, float)
+        if params.onto is not None:
+            under = obs.boxes.get(params.onto)
+            if under is None:
+                self.fail(f"box {params.onto} (to place onto) is not perceived")
+                return self.hold_directive(obs)
+            self.support = float(under.pos[2] + under.size[2] / 2)
+        else:
+            self.support = params.support_height or 0.0
+        centre_height = self.support + self.size[2] / 2 + cfg.release_gap
+        try:
+            self.posture = posture_for(centre_height, self.body)
+        except ReachError as error:
+            self.fail(f"target unreachable: {error}")
+            return self.hold_directive(obs)
+        centre, _ = self._target_in_base(obs)
+        distance = standoff_distance(float(self.size[0]), self.body)
+        too_close = centre[0] < distance - cfg.forward_slack
+        too_far = centre[0] > self.body.hand_reach - cfg.reach_margin
+        if abs(centre[1]) > cfg.lateral_slack or too_close or too_far:
+            if self.approach is not None:
+                self.fail("target still out of the hands' range after an approach")
+                return self.hold_directive(obs)
+            self._start_approach(obs, distance)
+            return self.hold_directive(obs)
+        self._enter("lower", obs)
+        return self._phase_lower(obs)
+
+    def _start_approach(self, obs: Observation, distance: float) -> None:
+        x, y, _ = self.params.location
+        heading = obs.base_pose[2] + self._target_in_base(obs)[1]
+        target = (x - distance * math.cos(heading), y - distance * math.sin(heading), heading)
+        self.approach = GoToWithBox(self.goto_config, self.grip, self.body)
+        self.approach.start(
+            obs, GoToWithBoxParams(target, self.params.box, self.width, float(self.size[0]))
+        )
+        self._enter("approach", obs)
+
+    def _phase_approach(self, obs: Observation) -> Directive:
+        directive = self.approach.step(obs)
+        outcome = self.approach.status
+        if outcome.done:
+            if outcome.status.value == "failure":
+                self.fail(f"approach failed: {outcome.reason}")
+            else:
+                self._enter("plan", obs)
+        return directive
+
+    def _phase_lower(self, obs: Observation) -> Directive:
+        cfg, posture = self.config, self.posture
+        centre, yaw = self._target_in_base(obs)
+        clear = posture.hand_z + cfg.clearance
+        # The pelvis goes down; the box moves over the target with its bottom clear.
+        hands = self._hands(centre, yaw, clear, self.grip.squeeze)
+        if self._in_phase(obs) > cfg.lower_time:
+            self._enter("descend", obs)
+        return self._posture(obs, posture, hands)
+
+    def _phase_descend(self, obs: Observation) -> Directive:
+        cfg, posture = self.config, self.posture
+        centre, yaw = self._target_in_base(obs)
+        alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.descend_time))
+        hand_z = posture.hand_z + cfg.clearance * (1 - alpha) - cfg.release_gap
+        hands = self._hands(centre, yaw, hand_z, self.grip.squeeze)
+        # Resting on its support, the box holds the hands up: they lag their height target.
+        lag = np.mean([obs.diagnostics.hands[s][2] - hands[s][2] for s in hands])
+        if self._in_phase(obs) > cfg.descend_time or (alpha > 0.2 and lag > cfg.contact_lag):
+            self._enter("release", obs)
+            self.release_at = (centre, yaw, hand_z + max(lag, 0.0))
+        return self._posture(obs, posture, hands)
+
+    def _phase_release(self, obs: Observation) -> Directive:
+        cfg = self.config
+        centre, yaw, hand_z = self.release_at
+        alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.release_time))
+        inset = self.grip.squeeze + alpha * (-self.grip.open_margin - self.grip.squeeze)
+        if self._in_phase(obs) > cfg.release_time:
+            self._enter("withdraw", obs)
+        # No height servo once the hands let go: its offset was for holding the box up.
+        return self._posture(
+            obs, self.posture, self._hands(centre, yaw, hand_z, inset), servo=False
+        )
+
+    def _phase_withdraw(self, obs: Observation) -> Directive:
+        cfg = self.config
+        centre, yaw, hand_z = self.release_at
+        alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.withdraw_time))
+        # Straight back, level: the open hands slide off the box's sides without lifting it.
+        back = replace_x(centre, float(centre[0]) - 0.20 * alpha)
+        hands = self._hands(back, yaw, hand_z, -self.grip.open_margin)
+        if self._in_phase(obs) > cfg.withdraw_time:
+            self._enter("rise", obs)
+        return self._posture(obs, self.posture, hands, servo=False)
+
+    def _phase_rise(self, obs: Observation) -> Directive:
+        if self._in_phase(obs) > self.config.rise_time:
+            self.step_back_from = obs.base_pose[:2]
+            self._enter("step back", obs)
+        return Directive(stand=True, base_height=self.body.nominal_height, base_pitch=0.0)
+
+    def _phase_step_back(self, obs: Observation) -> Directive:
+        cfg = self.config
+        moved = math.dist(obs.base_pose[:2], self.step_back_from)
+        if moved >= cfg.step_back or self._in_phase(obs) > 3 * cfg.step_back / cfg.step_back_speed:
+            self._enter("verify", obs)
+            return Directive(stand=True)
+        return Directive(velocity=(-cfg.step_back_speed, 0.0, 0.0), stand=False)
+
+    def _phase_verify(self, obs: Observation) -> Directive:
+        cfg, params = self.config, self.params
+        box = obs.boxes.get(params.box)
+        if box is None or box.age > cfg.fresh:
+            if self._in_phase(obs) > cfg.verify_wait:
+                self.fail(f"placed box {params.box} not seen after release")
+            return Directive(stand=True)
+        x, y, yaw = params.location
+        error = math.hypot(box.pos[0] - x, box.pos[1] - y)
+        height_error = abs(box.pos[2] - (self.support + self.size[2] / 2))
+        rel = wrap_angle(box.yaw - yaw)
+        yaw_error = abs(wrap_angle(rel - round(rel / (math.pi / 2)) * math.pi / 2))
+        self.placed_error = (error, yaw_error)
+        if error > cfg.position_tolerance or height_error > cfg.height_tolerance:
+            self.fail(
+                f"box {params.box} came to rest {error * 100:.0f} cm from the target and "
+                f"{height_error * 100:.0f} cm off its height"
+            )
+        else:
+            self.succeed()
+        return Directive(stand=True)
+
+    def _posture(
+        self, obs: Observation, posture: Posture, hands: dict, servo: bool = True
+    ) -> Directive:
+        if servo:
+            hands = self.servo.command(obs, hands)
+        return Directive(
+            stand=True, base_height=posture.base_height, base_pitch=posture.base_pitch, hands=hands
+        )
+
+
+def replace_x(point: np.ndarray, x: float) -> np.ndarray:
+    out = np.array(point, dtype=float)
+    out[0] = x
+    return out
