@@ -31,12 +31,16 @@ Pose = tuple[float, float, float]
 class GoToConfig:
     """Speeds (m/s, rad/s), tolerances (m, rad) and timings (s) of GoTo; defaults for the G1."""
 
-    max_speed: float = 0.25  # forward walking speed on open floor
+    max_speed: float = (
+        0.18  # m/s on open floor (measured, 2 m walks after a turn: 0.35 fell 3/3, 0.15 1/3)
+    )
     max_turn_rate: float = 0.6  # in-place turn
     fine_speed: float = 0.10  # fine positioning steps, any direction
     back_speed: float = 0.12  # stepping back from a stack
     heading_gain: float = 1.0  # yaw rate per rad of heading error while walking
-    walk_turn_rate: float = 0.1  # largest yaw rate while walking (combined commands are harder)
+    walk_turn_rate: float = 0.0  # yaw rate while walking: none (measured: ±0.05-0.1 rad/s
+    # corrections from the noisy pose estimate made the G1 fall within 4 s; heading errors
+    # beyond turn_first are turned out in place instead)
     accel: float = 0.4  # m/s^2: speed commands ramp, the gait does not like jumps
     yaw_accel: float = 1.5  # rad/s^2
     turn_first: float = 0.35  # rad; larger heading errors are turned out in place before walking
@@ -67,7 +71,12 @@ class GoToWithBoxParams:
 
 
 CARRY_CONFIG = GoToConfig(
-    max_speed=0.20, max_turn_rate=0.45, fine_speed=0.08, back_speed=0.10, tolerance_pos=0.06
+    max_speed=0.18,
+    max_turn_rate=0.45,
+    fine_speed=0.08,
+    back_speed=0.10,
+    tolerance_pos=0.06,
+    walk_turn_rate=0.1,
 )
 
 

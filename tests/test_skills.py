@@ -1,0 +1,160 @@
+"""Skill library: geometry, reach, grip and the skills' decision logic (no physics)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from skills.base import BoxObservation, Observation, Obstacle, SkillStatus
+from skills.goto import GoTo, GoToConfig, GoToParams
+from skills.grip import GripConfig, LossDetector
+from skills.pickup import Pickup, PickupParams
+from skills.place import Place, PlaceParams
+from skills.reach import ReachError, box_grasp, hand_targets, posture_for
+from skills.routing import plan_route, route_clearance
+from skills.standoff import approach_yaw, standoff_distance, standoff_pose
+from wbc.controller import Diagnostics
+from wbc.signals import Proprioception
+
+
+def _obs(t=0.0, pose=(0.0, 0.0, 0.0), boxes=None, obstacles=None, hands=None) -> Observation:
+    proprio = Proprioception(
+        t, np.zeros(29), np.zeros(29), np.array([1.0, 0, 0, 0]), *[np.zeros(3)] * 2
+    )
+    diag = Diagnostics(hands=hands or {})
+    return Observation(t, proprio, diag, pose, 0.75, boxes or {}, {}, obstacles or [])
+
+
+class KinematicRobot:
+    """A stand-in that moves exactly as commanded (for the skills' decision logic)."""
+
+    def __init__(self, pose=(0.0, 0.0, 0.0), obstacles=()):
+        self.pose = np.array(pose, float)
+        self.t = 0.0
+        self.obstacles = list(obstacles)
+        self.closest = math.inf
+
+    def observe(self) -> Observation:
+        return _obs(self.t, tuple(self.pose), obstacles=self.obstacles)
+
+    def tick(self, directive) -> Observation:
+        if not directive.stand and directive.velocity is not None:
+            vx, vy, wz = directive.velocity
+            c, s = math.cos(self.pose[2]), math.sin(self.pose[2])
+            self.pose += 0.02 * np.array([c * vx - s * vy, s * vx + c * vy, wz])
+        self.t += 0.02
+        for o in self.obstacles:
+            self.closest = min(self.closest, math.dist(self.pose[:2], (o.x, o.y)) - o.radius)
+        return self.observe()
+
+
+def run(skill, robot, params, limit=4000):
+    obs = robot.observe()
+    skill.start(obs, params)
+    for _ in range(limit):
+        obs = robot.tick(skill.step(obs))
+        if skill.status.done:
+            break
+    return skill.status
+
+
+# --- geometry -----------------------------------------------------------------------
+def test_route_detours_around_a_stack_in_the_way():
+    stack = Obstacle("l2", 1.0, 0.0, 0.2)
+    route = plan_route((0.0, 0.0), (2.0, 0.0), [stack], inflation=0.45)
+    assert len(route) >= 2 and route[-1] == (2.0, 0.0)
+    assert route_clearance((0.0, 0.0), route, [stack]) >= 0.45
+
+
+def test_route_is_straight_when_nothing_is_in_the_way():
+    assert plan_route((0, 0), (2, 0), [Obstacle("l2", 1.0, 1.5, 0.2)], 0.45) == [(2, 0)]
+
+
+def test_standoff_faces_the_stack_from_the_robots_side():
+    x, y, yaw = standoff_pose((2.0, 0.0), 0.0, 0.35, robot_xy=(0.0, 0.0))
+    assert yaw == pytest.approx(0.0)
+    assert x == pytest.approx(2.0 - standoff_distance(0.35)) and y == pytest.approx(0.0)
+    # From the side, the robot faces the stack's side face, not its yaw.
+    assert approach_yaw((0.0, 0.0), 0.0, robot_xy=(0.0, -1.0)) == pytest.approx(math.pi / 2)
+
+
+def test_wider_stacks_stand_further_off():
+    assert standoff_distance(0.35) > standoff_distance(0.26)
+
+
+# --- reach ----------------------------------------------------------------------------
+def test_posture_lowers_for_low_boxes_and_refuses_the_floor():
+    high, low = posture_for(0.78), posture_for(0.45)
+    assert low.base_height < high.base_height
+    assert low.base_pitch > high.base_pitch
+    with pytest.raises(ReachError, match="below the hands' reach"):
+        posture_for(0.15)
+
+
+def test_grasp_takes_the_faces_square_to_the_heading():
+    box = BoxObservation(
+        "b1", np.array([0.4, 0.0, 0.8]), math.pi / 2 + 0.1, np.array([0.3, 0.2, 0.25])
+    )
+    grasp = box_grasp(_obs(boxes={"b1": box}), "b1")
+    assert grasp.width == pytest.approx(0.3)  # turned 90°: its x edge lies across the hands
+    assert grasp.yaw == pytest.approx(0.1)
+    hands = hand_targets(grasp, posture_for(0.8), GripConfig(), inset=0.0)
+    gap = np.subtract(hands["left"], hands["right"])
+    assert np.linalg.norm(gap[:2]) == pytest.approx(0.3)
+
+
+def test_loss_is_debounced():
+    detector = LossDetector(GripConfig())
+    closed = {"left": np.array([0.4, 0.05, 0.1]), "right": np.array([0.4, -0.05, 0.1])}
+    assert not detector.lost(_obs(0.0, hands=closed), width=0.3)
+    assert detector.lost(_obs(0.3, hands=closed), width=0.3)
+    held = {"left": np.array([0.4, 0.17, 0.1]), "right": np.array([0.4, -0.17, 0.1])}
+    assert not detector.lost(_obs(0.4, hands=held), width=0.3)
+
+
+# --- skill logic (kinematic stand-in) ---------------------------------------------
+def test_goto_arrives_within_tolerance_and_keeps_clear_of_stacks():
+    stack = Obstacle("l2", 1.2, 0.05, 0.22)
+    robot = KinematicRobot(obstacles=[stack])
+    goto = GoTo()
+    outcome = run(goto, robot, GoToParams((2.4, 0.0, math.pi / 2)))
+    assert outcome.status is SkillStatus.SUCCESS, outcome.reason
+    assert math.dist(robot.pose[:2], (2.4, 0.0)) <= goto.config.tolerance_pos
+    assert robot.closest >= goto.config.clearance
+
+
+def test_goto_times_out_with_a_reason():
+    robot = KinematicRobot()
+    outcome = run(
+        GoTo(GoToConfig(timeout_base=1.0, timeout_per_m=0.0)), robot, GoToParams((3, 0, 0))
+    )
+    assert outcome.status is SkillStatus.FAILURE and "timeout" in outcome.reason
+
+
+def test_pickup_waits_for_an_unseen_box_then_fails():
+    outcome = run(Pickup(), KinematicRobot(), PickupParams("b1"), limit=400)
+    assert outcome.status is SkillStatus.FAILURE and "not perceived" in outcome.reason
+
+
+@pytest.mark.parametrize(
+    ("pos", "yaw", "reason"),
+    [((0.36, 0.0, 0.15), 0.0, "unreachable"), ((0.36, 0.0, 0.78), 0.5, "square-on")],
+)
+def test_pickup_refuses_what_the_hands_cannot_take(pos, yaw, reason):
+    box = BoxObservation("b1", np.array(pos), yaw, np.full(3, 0.28))
+    pickup = Pickup()
+    obs = _obs(boxes={"b1": box})
+    pickup.start(obs, PickupParams("b1"))
+    pickup.step(obs)
+    assert pickup.status.status is SkillStatus.FAILURE and reason in pickup.status.reason
+
+
+def test_place_on_the_floor_is_reported_unreachable():
+    place = Place()
+    held = BoxObservation("b1", np.array([0.4, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+    obs = _obs(boxes={"b1": held})
+    place.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
+    place.step(obs)
+    assert place.status.status is SkillStatus.FAILURE and "unreachable" in place.status.reason
