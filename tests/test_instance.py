@@ -196,3 +196,26 @@ def test_bad_instance_files_fail_with_one_line(tmp_path, case, needle):
     assert str(path) in message
     assert needle in message
     assert "\n" not in message
+
+
+def test_start_platform_defaults_to_none_and_older_files_load(tmp_path):
+    inst = sample_instance(1)
+    assert inst.start_platform == 0.0
+    data = inst.model_dump(mode="json")
+    del data["start_platform"]  # a version-1 file written before the field existed
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(data))
+    assert HanoiInstance.load(path) == inst
+    raised = inst.model_copy(update={"start_platform": 0.4})
+    raised.save(tmp_path / "new.json")
+    assert HanoiInstance.load(tmp_path / "new.json").start_platform == 0.4
+
+
+def test_negative_start_platform_fails_with_one_line(tmp_path):
+    data = sample_instance(1).model_dump(mode="json") | {"start_platform": -0.1}
+    path = tmp_path / "instance.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(BadInputError) as caught:
+        HanoiInstance.load(path)
+    assert "start_platform" in str(caught.value)
+    assert "\n" not in str(caught.value)

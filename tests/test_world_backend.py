@@ -178,3 +178,34 @@ def test_unknown_robot_and_missing_joint(tmp_path):
     missing.write_text(spec.replace("asset:mujoco_menagerie/unitree_g1/g1.xml", "nowhere.xml"))
     with pytest.raises(BadInputError, match="MJCF file not found"):
         load_robot(missing)
+
+
+def test_start_platform_holds_the_stack_and_counts_as_support():
+    from hanoi_tamp.world.scene import PLATFORM_INSET, START_PLATFORM
+
+    instance = sample_instance(3, n_boxes=1).model_copy(update={"start_platform": 0.45})
+    backend = MujocoBackend(instance)
+    backend.reset()
+    run(backend, 1.0)
+    model, index = backend.model, backend.index
+    assert index.platform_geom >= 0
+    assert model.geom(index.platform_geom).name == START_PLATFORM
+    box = instance.boxes[0]
+    # A static geom, its footprint inside the bottom box's, its top at the platform height.
+    half = model.geom_size[index.platform_geom]
+    assert model.body_weldid[model.geom_bodyid[index.platform_geom]] == 0
+    assert half[:2] == pytest.approx(np.array(box.size[:2]) / 2 - PLATFORM_INSET)
+    assert half[2] * 2 == pytest.approx(0.45)
+    z = backend.data.xpos[index.box_bodies[box.name]][2]
+    assert z == pytest.approx(0.45 + box.size[2] / 2, abs=3e-3)
+    support = backend.monitor.supports(backend.data)[box.name]
+    assert (support.kind, support.tower, support.on_platform) == ("floor", "l1", True)
+    assert backend.events == []  # resting on the platform is neither a drop nor a collapse
+
+
+def test_no_platform_by_default():
+    backend = MujocoBackend(sample_instance(3, n_boxes=1))
+    assert backend.index.platform_geom == -1
+    backend.reset()
+    support = backend.monitor.supports(backend.data)["b1"]
+    assert (support.kind, support.on_platform) == ("floor", False)

@@ -40,6 +40,7 @@ class Support:
     under: str | None = None  # the box below, for kind 'box'
     tower: str | None = None  # the tower the box is at, if any
     touched_by_robot: bool = False
+    on_platform: bool = False  # kind 'floor' on the instance's start platform, not the floor
 
 
 def _tilt(z_axis: np.ndarray) -> float:
@@ -91,6 +92,7 @@ class GroundTruthMonitor:
         """Per box: what it rests on, from the active contacts."""
         below: dict[str, set[str]] = {name: set() for name in self.index.box_geoms}
         on_floor: set[str] = set()
+        on_platform: set[str] = set()
         touched: set[str] = set()
         pairs = data.contact.geom[: data.ncon]
         involves_box = self._is_box_geom[pairs].any(axis=1)
@@ -101,6 +103,8 @@ class GroundTruthMonitor:
                     continue
                 if other == self.index.floor_geom:
                     on_floor.add(box)
+                elif self.index.platform_geom >= 0 and other == self.index.platform_geom:
+                    on_platform.add(box)  # the start platform stands in for the floor
                 elif other in self._robot_geoms:
                     touched.add(box)
                 elif other in self._geom_to_box:
@@ -112,8 +116,9 @@ class GroundTruthMonitor:
         for box, body in self.index.box_bodies.items():
             tower = self.tower_of(data.xpos[body][:2])
             robot = box in touched
-            if box in on_floor:
-                result[box] = Support("floor", None, tower, robot)
+            if box in on_floor or box in on_platform:
+                platform = box not in on_floor
+                result[box] = Support("floor", None, tower, robot, on_platform=platform)
             elif below[box]:
                 under = min(below[box], key=lambda b: abs(data.xpos[self.index.box_bodies[b]][2]))
                 result[box] = Support("box", under, tower, robot)

@@ -132,6 +132,10 @@ class HanoiInstance(BaseModel):
     """(x m, y m, yaw rad) in the world frame."""
     dynamics: DynamicsParams | None = None
     """Robot dynamics; None means the model's nominal parameters (the no-DR setting)."""
+    start_platform: float = 0.0
+    """m; height of a static platform under the start tower's stack (0: none, boxes on the
+    floor).  For skill benchmarks that need a box at an arbitrary support height; the
+    sampler never sets it, and files without the field load with 0."""
 
     @field_validator("version")
     @classmethod
@@ -139,6 +143,13 @@ class HanoiInstance(BaseModel):
         if version != 1:
             raise ValueError(f"{version} is not supported; this build reads version 1")
         return version
+
+    @field_validator("start_platform")
+    @classmethod
+    def _platform_non_negative(cls, height: float) -> float:
+        if not height >= 0:
+            raise ValueError(f"must be >= 0 m (0: no platform), got {height}")
+        return height
 
     @field_validator("radius")
     @classmethod

@@ -24,6 +24,8 @@ PHYSICS_DT = 0.002  # 500 Hz: the lowest rate the issue allows; PD stays stable 
 MARKER_HALF = 0.22  # tower marker half side, m (wider than the largest box)
 TAG_HALF = 0.06  # tag half side, m
 STACK_GAP = 0.001  # boxes are created this far apart and settle onto each other
+START_PLATFORM = "start_platform"  # geom name of the optional platform under the start stack
+PLATFORM_INSET = 0.04  # m the platform's footprint is smaller than the bottom box, per side
 SERVO_SUFFIX = "_servo"  # position actuator: kp * (target - q) - kd * qd
 MOTOR_SUFFIX = "_motor"  # torque actuator: feed-forward torque
 HEAD_CAMERA = "head"
@@ -52,6 +54,7 @@ class SceneIndex:
     foot_geoms: dict[str, np.ndarray]  # collision geoms of each foot
     floor_geom: int
     sensor_adr: dict[str, int]
+    platform_geom: int = -1  # the start platform's geom; -1: the instance has none
 
 
 def _add_visuals(spec: mujoco.MjSpec) -> None:
@@ -148,6 +151,33 @@ def _add_box(spec: mujoco.MjSpec, box: BoxSpec, pos: np.ndarray, yaw: float, col
     )
 
 
+def _add_start_platform(spec: mujoco.MjSpec, instance: HanoiInstance) -> None:
+    """A static box under the start stack, its top at ``instance.start_platform``.
+
+    Its footprint is the bottom box's less :data:`PLATFORM_INSET` per side (at least
+    5 cm square), so a robot standing off the box's face does not hit it with its toes.
+    """
+    height = instance.start_platform
+    if height <= 0:
+        return
+    tower = instance.tower(instance.start_tower)
+    bottom = instance.boxes[-1].size
+    half = [max(0.025, bottom[k] / 2 - PLATFORM_INSET) for k in range(2)]
+    yaw = tower.yaw
+    body = spec.worldbody.add_body(
+        name=START_PLATFORM,
+        pos=[tower.x, tower.y, height / 2],
+        quat=[np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)],
+    )
+    body.add_geom(
+        name=START_PLATFORM,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[*half, height / 2],
+        friction=[1.0, 0.005, 0.0001],
+        rgba=[0.55, 0.55, 0.58, 1],
+    )
+
+
 def _replace_actuators(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     """Per joint, a PD servo (position actuator with the spec's kp, kd) and a torque motor.
 
@@ -208,7 +238,7 @@ def _add_robot_frames(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
 def box_start_positions(instance: HanoiInstance) -> dict[str, tuple[np.ndarray, float]]:
     """Initial centre and yaw of each box: stacked at the start tower, largest at the bottom."""
     tower = instance.tower(instance.start_tower)
-    z = 0.0
+    z = instance.start_platform
     poses = {}
     for box in reversed(instance.boxes):
         height = box.size[2]
@@ -246,6 +276,7 @@ def build_spec(instance: HanoiInstance, robot: RobotSpec, physics_dt: float = PH
     _add_floor(spec)
     for tower in instance.towers:
         _add_tower_marker(spec, tower.name, tower.x, tower.y, tower.yaw)
+    _add_start_platform(spec, instance)
     starts = box_start_positions(instance)
     for i, box in enumerate(instance.boxes):
         pos, yaw = starts[box.name]
@@ -321,6 +352,7 @@ def _index(model: mujoco.MjModel, instance: HanoiInstance, robot: RobotSpec) -> 
         foot_geoms=foot_geoms,
         floor_geom=oid(mujoco.mjtObj.mjOBJ_GEOM, "floor"),
         sensor_adr=sensors,
+        platform_geom=oid(mujoco.mjtObj.mjOBJ_GEOM, START_PLATFORM),
     )
 
 

@@ -1,0 +1,999 @@
+"""Skill benchmark: Pickup, Place, GoTo and GoTo-with-box through the shared WBC, seeded, with DR.
+
+Every trial is one fresh episode: a :class:`RobotSession` (one controller for
+the whole episode) on a seeded instance, the skills stepped at 50 Hz exactly
+as the executor steps them.  Skills see only their observations; ground truth
+(the simulator's state and the backend's monitor) is read for metrics only,
+after every skill tick.  Trial ``i`` uses seed ``base_seed + i`` (``--seed``,
+default 0); seed s gives the same scene with and without DR.  The draws the
+benchmark adds (box, platform, yaw offset, target tower) come from
+``np.random.default_rng([seed, k])`` with k fixed per scenario, so they are the
+same in both settings too.
+
+1. ``pickup-place``.  ``sample_instance(seed, n_boxes=1, dr)`` with the box's
+   edges, mass and friction redrawn from :data:`BOX_RANGES` (the published
+   skill-training ranges restricted to what fits between the G1's hands:
+   edges 0.20-0.40 m), and a static platform under the start tower
+   (``start_platform``) whose top, the support height, is 0 (the floor) with
+   probability :data:`FLOOR_SHARE`, else uniform in (0, 0.95] m.  The robot
+   starts at the tower's standoff (:func:`skills.standoff.standoff_pose`)
+   turned about the tower's centre by a yaw offset uniform in ±18°, so the
+   box is straight ahead but appears turned.  Pickup; then 2 s holding; then,
+   if Pickup reported success, Place back on the platform
+   (``PlaceParams(box, tower pose, onto=None, support_height=platform)``) and
+   1 s standing.
+2. ``goto``.  ``sample_instance(seed, dr)`` (all boxes on l1), the robot at
+   the origin facing +x; GoTo to the standoff of a random tower (its stack's
+   widest box, 0.30 m for an empty tower), then 1 s standing.
+3. ``goto-with-box``.  The same instance; the robot starts at l1's standoff
+   facing the stack square-on (:data:`CARRY_YAW_OFFSET` = 0: turned by up to
+   18°, the squatting knee hits the bottom box and the G1 falls before the
+   carry starts; the turned case is scenario 1's), picks up the top box
+   (b1), holds 1 s, then GoToWithBox to the standoff of l2 or l3 (random),
+   then 1 s standing.
+
+Success is reported twice: by the skill's own status, and by ground truth
+(:func:`pickup_truth`, :func:`place_truth`, :func:`arrival_truth`); a trial
+counts as a success in the table only where both agree, and disagreements are
+counted.  Metrics, per skill run:
+
+* Foot force distribution: the normal contact force under each foot
+  (``backend.foot_forces()``, N) sampled every skill tick (20 ms) over the
+  skill; mean and std pooled over both feet, the mean of the total, and the
+  mean share on the left foot.
+* CoM displacement error, two definitions: ``com_error`` is the controller's
+  own planar measured-vs-planned CoM error (its diagnostics), mean and max
+  over the skill; ``com_offset`` is ground truth: the planar distance from the
+  robot's centre of mass (the held box's mass added while only the robot
+  touches it) to the midpoint of the two foot frames, mean and max over the
+  skill ticks in double support.
+* Place: the box's true resting position error (cm, planar, to the tower's
+  centre) and yaw error (degrees, mod 90°, to the tower's yaw).
+* GoTo: true arrival error (cm, planar, and degrees) of the pelvis against
+  the target, time to the skill's end, and collisions: any contact between a
+  robot geom (or the held box) and a box geom not held, checked after every
+  skill tick (``data.contact``).
+
+Trials are appended as JSON lines to ``<out-dir>/trials.jsonl``; a restart
+skips every trial already there with the same settings.  A trial that raises
+is recorded as an ``error`` and the run goes on.
+
+    python -m benchmarks.skill_bench                       # 1000 trials per scenario and setting
+    python -m benchmarks.skill_bench --quick               # CI-sized: 2 trials each
+    python -m benchmarks.skill_bench --trials 10 --workers 1 --dr both
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import os
+import platform
+import re
+import statistics
+import sys
+import time
+from collections import Counter
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
+
+from hanoi_tamp import __version__
+
+RESULTS = Path(__file__).resolve().parent / "results"
+SCENARIOS = ("pickup-place", "goto", "goto-with-box")
+BENCH_VERSION = 1  # bump when a change makes old trial records incomparable
+
+#: Published skill-training ranges, edges restricted to what fits between the hands.
+BOX_RANGES = {
+    "edge_m": (0.20, 0.40),
+    "mass_kg": (0.3, 3.5),
+    "friction": (0.1, 1.0),
+}
+SUPPORT_RANGE = (0.0, 0.95)  # m, support height (platform top; 0 = the floor)
+FLOOR_SHARE = 0.1  # share of pickup-place trials with the box on the floor (no platform)
+YAW_OFFSET = math.radians(18.0)  # rad; the robot starts turned by up to this about the tower
+CARRY_YAW_OFFSET = 0.0  # rad; goto-with-box starts square-on (turned, the knee hits the stack)
+LOW_SUPPORT = 0.2  # m; supports below this are "low boxes"
+EMPTY_TOWER_BOX = 0.30  # m; standoff box size for an empty tower
+HOLD_AFTER_PICKUP = 2.0  # s
+HOLD_AFTER = 1.0  # s of standing after a skill before ground truth is read
+SKILL_CAP = 150.0  # s of simulated time per skill, beyond the skills' own timeouts
+LIFTED = 0.03  # m above its start height the box must be, held, after Pickup
+UPRIGHT = math.radians(10.0)  # rad of box tilt that still counts as upright
+PLACE_POSITION_TOLERANCE = 0.06  # m (Place's own tolerance)
+PLACE_HEIGHT_TOLERANCE = 0.05  # m
+_STREAM = {"pickup-place": 101, "goto": 202, "goto-with-box": 303}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything besides the trial itself that changes a trial's result."""
+
+    robot: str = "g1"
+    bench_version: int = BENCH_VERSION
+
+
+@dataclass(frozen=True)
+class Trial:
+    scenario: str
+    dr: bool
+    seed: int
+
+    @property
+    def setting(self) -> str:
+        return "dr" if self.dr else "nominal"
+
+    @property
+    def key(self) -> str:
+        return f"{self.scenario}/{self.setting}/{self.seed}"
+
+
+def make_trials(
+    scenarios: Sequence[str], trials: int, dr_settings: Sequence[bool], base_seed: int = 0
+) -> list[Trial]:
+    """Trial i of every scenario and setting uses seed ``base_seed + i``."""
+    return [
+        Trial(scenario, dr, base_seed + i)
+        for scenario in scenarios
+        for dr in dr_settings
+        for i in range(trials)
+    ]
+
+
+def trial_rng(trial: Trial) -> np.random.Generator:
+    """The benchmark's own draws for a trial (the same with and without DR)."""
+    return np.random.default_rng([trial.seed, _STREAM[trial.scenario]])
+
+
+@dataclass(frozen=True)
+class PickupDraw:
+    size: tuple[float, float, float]
+    mass: float
+    friction: float
+    support: float  # m, platform height (0: the floor)
+    yaw_offset: float  # rad
+
+
+def draw_pickup(rng: np.random.Generator) -> PickupDraw:
+    size = tuple(float(v) for v in rng.uniform(*BOX_RANGES["edge_m"], size=3))
+    mass = float(rng.uniform(*BOX_RANGES["mass_kg"]))
+    friction = float(rng.uniform(*BOX_RANGES["friction"]))
+    on_floor = rng.random() < FLOOR_SHARE
+    support = 0.0 if on_floor else float(SUPPORT_RANGE[1] - rng.uniform(0, SUPPORT_RANGE[1]))
+    yaw_offset = float(rng.uniform(-YAW_OFFSET, YAW_OFFSET))
+    return PickupDraw(size, mass, friction, support, yaw_offset)
+
+
+# --- episodes -------------------------------------------------------------------------
+_NAMES: dict[str, tuple[list[str], list[str]]] = {}
+
+
+def _dr_names(robot: str) -> tuple[list[str], list[str]]:
+    if robot not in _NAMES:
+        from hanoi_tamp.robots import load_robot
+        from hanoi_tamp.world.scene import robot_body_and_joint_names
+
+        _NAMES[robot] = robot_body_and_joint_names(load_robot(robot))
+    return _NAMES[robot]
+
+
+def base_instance(trial: Trial, settings: Settings, n_boxes: int = 3):
+    from hanoi_tamp.world.instance import sample_instance
+
+    bodies, joints = _dr_names(settings.robot) if trial.dr else ((), ())
+    return sample_instance(
+        trial.seed,
+        n_boxes=n_boxes,
+        robot=settings.robot,
+        dr=trial.dr,
+        body_names=bodies,
+        joint_names=joints,
+    )
+
+
+def turned_standoff(tower, box_size, yaw_offset: float) -> tuple[float, float, float]:
+    """The tower's standoff from the origin's side, turned by ``yaw_offset`` about the tower."""
+    from skills.standoff import standoff_pose
+
+    x, y, yaw = standoff_pose((tower.x, tower.y), tower.yaw, box_size, (0.0, 0.0))
+    distance = math.hypot(tower.x - x, tower.y - y)
+    yaw += yaw_offset
+    return (tower.x - distance * math.cos(yaw), tower.y - distance * math.sin(yaw), yaw)
+
+
+def _yaw_of(mat: np.ndarray) -> float:
+    rot = mat.reshape(3, 3)
+    return float(math.atan2(rot[1, 0], rot[0, 0]))
+
+
+def _mod90(angle: float) -> float:
+    quarter = math.pi / 2
+    return abs((angle + quarter / 2) % quarter - quarter / 2)
+
+
+class Episode:
+    """A session plus the ground-truth bookkeeping the metrics need."""
+
+    def __init__(self, instance):
+        import mujoco
+
+        from hanoi_tamp.backends.mujoco_backend import MujocoBackend
+        from hanoi_tamp.backends.session import RobotSession
+
+        self.instance = instance
+        self.backend = MujocoBackend(instance)
+        self.session = RobotSession(self.backend)
+        self.data = self.backend.data
+        self.model = self.backend.model
+        index = self.backend.index
+        self.index = index
+        self.is_robot = np.zeros(self.model.ngeom, dtype=bool)
+        self.is_robot[index.robot_geoms] = True
+        self.box_of_geom = {g: name for name, g in index.box_geoms.items()}
+        self.feet = [
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, frame.body)
+            for frame in self.backend.robot.feet.values()
+        ]
+        self.obs = self.session.start()
+
+    # --- ground truth -------------------------------------------------------------
+    def base_pose(self) -> tuple[float, float, float]:
+        base = self.index.base_body
+        x, y = self.data.xpos[base][:2]
+        return float(x), float(y), _yaw_of(self.data.xmat[base])
+
+    def box_pos(self, box: str) -> np.ndarray:
+        return self.data.xpos[self.index.box_bodies[box]].copy()
+
+    def box_yaw(self, box: str) -> float:
+        return _yaw_of(self.data.xmat[self.index.box_bodies[box]])
+
+    def support(self, box: str):
+        return self.backend.monitor.supports(self.data)[box]
+
+    def tilt(self, box: str) -> float:
+        return self.backend.monitor.box_tilt(self.data, box)
+
+    def fallen(self) -> bool:
+        return self.session.fallen()
+
+    def events(self, since: float = -math.inf) -> list[dict]:
+        return [
+            {"kind": e.kind, "time": round(e.time, 3), "detail": e.detail}
+            for e in self.backend.events
+            if e.time >= since
+        ]
+
+    def collisions(self, held: str | None) -> set[str]:
+        """Boxes (not ``held``) touched now by a robot geom or by the held box."""
+        touched = set()
+        held_geom = self.index.box_geoms.get(held) if held else None
+        for g1, g2 in self.data.contact.geom[: self.data.ncon]:
+            for mine, other in ((int(g1), int(g2)), (int(g2), int(g1))):
+                box = self.box_of_geom.get(other)
+                if box is None or box == held:
+                    continue
+                if self.is_robot[mine] or (held_geom is not None and mine == held_geom):
+                    touched.add(box)
+        return touched
+
+    def com_offset(self, held: str | None) -> float | None:
+        """Planar distance (m), true CoM to the feet's midpoint (None off double support)."""
+        if self.obs.diagnostics.support != "double":
+            return None
+        base = self.index.base_body
+        mass = float(self.model.body_subtreemass[base])
+        com = self.data.subtree_com[base].copy() * mass
+        if held is not None and self.support(held).kind == "held":
+            body = self.index.box_bodies[held]
+            box_mass = float(self.model.body_subtreemass[body])
+            com += self.data.subtree_com[body] * box_mass
+            mass += box_mass
+        com /= mass
+        mid = np.mean([self.data.xpos[f][:2] for f in self.feet], axis=0)
+        return float(np.hypot(*(com[:2] - mid)))
+
+    # --- driving --------------------------------------------------------------------
+    def run_skill(self, skill, params, held: str | None = None) -> dict:
+        """Start ``skill`` and step it until it ends, the robot falls or :data:`SKILL_CAP`."""
+        obs = self.obs
+        skill.start(obs, params)
+        began, wall = obs.time, time.perf_counter()
+        forces: list[tuple[float, float]] = []
+        com_errors: list[float] = []
+        offsets: list[float] = []
+        touched: set[str] = set()
+        contact_ticks = 0
+        while not skill.status.done and not self.fallen() and obs.time - began < SKILL_CAP:
+            obs = self.obs = self.session.tick(skill.step(obs))
+            feet = self.backend.foot_forces()
+            forces.append((feet.get("left", 0.0), feet.get("right", 0.0)))
+            com_errors.append(float(obs.diagnostics.com_error))
+            offset = self.com_offset(held)
+            if offset is not None:
+                offsets.append(offset)
+            now = self.collisions(held)
+            if now:
+                contact_ticks += 1
+                touched |= now
+        outcome = skill.status
+        if outcome.done:
+            status, reason = outcome.status.value, outcome.reason
+        elif self.fallen():
+            status, reason = "fell", "robot fell while the skill ran"
+        else:
+            status, reason = "capped", f"still running after {SKILL_CAP:.0f} s"
+        return {
+            "status": status,
+            "reason": reason,
+            "duration": obs.time - began,
+            "wall": time.perf_counter() - wall,
+            "foot_force": foot_force_stats(forces),
+            "com_error": _mean_max(com_errors),
+            "com_offset": _mean_max(offsets),
+            "collided_with": sorted(touched),
+            "contact_ticks": contact_ticks,
+        }
+
+    def hold(self, skill, seconds: float) -> None:
+        """Keep stepping ``skill``'s hold directive for ``seconds``."""
+        end = self.obs.time + seconds
+        while self.obs.time < end - 1e-9 and not self.fallen():
+            self.obs = self.session.tick(skill.step(self.obs))
+
+
+def foot_force_stats(forces: Sequence[tuple[float, float]]) -> dict | None:
+    """Mean/std (N) of the per-foot normal force pooled over both feet, total, left share."""
+    if not forces:
+        return None
+    arr = np.asarray(forces, float)
+    total = arr.sum(axis=1)
+    share = arr[:, 0][total > 1.0] / total[total > 1.0]
+    return {
+        "mean": float(arr.mean()),
+        "std": float(arr.std()),
+        "total_mean": float(total.mean()),
+        "total_std": float(total.std()),
+        "left_share": float(share.mean()) if len(share) else None,
+    }
+
+
+def _mean_max(values: Sequence[float]) -> dict | None:
+    if not values:
+        return None
+    return {"mean": float(np.mean(values)), "max": float(np.max(values))}
+
+
+# --- ground-truth checks ---------------------------------------------------------------
+def pickup_truth(ep: Episode, box: str, start_z: float) -> dict:
+    pos = ep.box_pos(box)
+    support = ep.support(box)
+    checks = {
+        "no_fall": not ep.fallen(),
+        "lifted": bool(pos[2] > start_z + LIFTED),
+        "held_only": support.kind == "held",
+    }
+    return {
+        "success": all(checks.values()),
+        "failed": [k for k, ok in checks.items() if not ok],
+        "box_rise": float(pos[2] - start_z),
+        "support": support.kind,
+        "on_platform": support.on_platform,
+        "tilt_deg": math.degrees(ep.tilt(box)),
+    }
+
+
+def place_truth(ep: Episode, box: str, target: tuple[float, float, float], support: float):
+    pos = ep.box_pos(box)
+    sup = ep.support(box)
+    size_z = next(b.size[2] for b in ep.instance.boxes if b.name == box)
+    position = float(math.hypot(pos[0] - target[0], pos[1] - target[1]))
+    height = float(abs(pos[2] - (support + size_z / 2)))
+    tilt = ep.tilt(box)
+    resting = sup.kind == "floor" and not sup.touched_by_robot and sup.on_platform == (support > 0)
+    checks = {
+        "no_fall": not ep.fallen(),
+        "resting": resting,
+        "upright": tilt < UPRIGHT,
+        "position": position <= PLACE_POSITION_TOLERANCE,
+        "height": height <= PLACE_HEIGHT_TOLERANCE,
+    }
+    return {
+        "success": all(checks.values()),
+        "failed": [k for k, ok in checks.items() if not ok],
+        "position_error_cm": 100 * position,
+        "height_error_cm": 100 * height,
+        "yaw_error_deg": math.degrees(_mod90(ep.box_yaw(box) - target[2])),
+        "tilt_deg": math.degrees(tilt),
+        "support": sup.kind,
+        "on_platform": sup.on_platform,
+        "resting_upright": bool(resting and tilt < UPRIGHT),
+    }
+
+
+def arrival_truth(ep: Episode, target, pos_tol: float, yaw_tol: float) -> dict:
+    x, y, yaw = ep.base_pose()
+    position = math.hypot(x - target[0], y - target[1])
+    yaw_error = abs((yaw - target[2] + math.pi) % (2 * math.pi) - math.pi)
+    checks = {
+        "no_fall": not ep.fallen(),
+        "position": position <= pos_tol,
+        "yaw": yaw_error <= yaw_tol,
+    }
+    return {
+        "success": all(checks.values()),
+        "failed": [k for k, ok in checks.items() if not ok],
+        "position_error_cm": 100 * position,
+        "yaw_error_deg": math.degrees(yaw_error),
+        "tolerance_cm": 100 * pos_tol,
+        "tolerance_deg": math.degrees(yaw_tol),
+    }
+
+
+# --- trials ------------------------------------------------------------------------------
+def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
+    from hanoi_tamp.world.instance import HanoiInstance
+    from skills.pickup import Pickup, PickupParams
+    from skills.place import Place, PlaceParams
+
+    draw = draw_pickup(trial_rng(trial))
+    sampled = base_instance(trial, settings, n_boxes=1)
+    box = sampled.boxes[0].model_copy(
+        update={"size": draw.size, "mass": draw.mass, "friction": draw.friction}
+    )
+    tower = sampled.tower(sampled.start_tower)
+    start = turned_standoff(tower, draw.size, draw.yaw_offset)
+    instance = HanoiInstance.model_validate(
+        sampled.model_dump()
+        | {"boxes": [box.model_dump()], "start_platform": draw.support, "robot_start": start}
+    )
+    ep = Episode(instance)
+    name = box.name
+    start_z = float(ep.box_pos(name)[2])
+    record: dict = {
+        "draw": asdict(draw),
+        "support": draw.support,
+        "low": draw.support < LOW_SUPPORT,
+        "box_centre_height": start_z,
+    }
+    pickup = Pickup()
+    run = ep.run_skill(pickup, PickupParams(name))
+    ep.hold(pickup, HOLD_AFTER_PICKUP)
+    run["truth"] = pickup_truth(ep, name, start_z)
+    run["events"] = ep.events()
+    record["pickup"] = run
+    if run["status"] != "success" or ep.fallen():
+        record["place"] = None
+        return record
+    ep.session.held_box = name
+    target = (tower.x, tower.y, tower.yaw)
+    place = Place()
+    since = ep.obs.time
+    run = ep.run_skill(
+        place, PlaceParams(name, target, onto=None, support_height=draw.support), held=name
+    )
+    ep.session.held_box = None
+    ep.hold(place, HOLD_AFTER)
+    run["truth"] = place_truth(ep, name, target, draw.support)
+    if place.placed_error is not None:
+        run["believed_error"] = {
+            "position_cm": 100 * place.placed_error[0],
+            "yaw_deg": math.degrees(place.placed_error[1]),
+        }
+    run["events"] = ep.events(since)
+    record["place"] = run
+    return record
+
+
+def _widest(instance, tower: str) -> float:
+    if tower != instance.start_tower or not instance.boxes:
+        return EMPTY_TOWER_BOX
+    return max(max(b.size[:2]) for b in instance.boxes)
+
+
+def goto_trial(trial: Trial, settings: Settings) -> dict:
+    from skills.goto import GoTo, GoToParams
+    from skills.standoff import standoff_pose
+
+    rng = trial_rng(trial)
+    instance = base_instance(trial, settings)
+    name = str(rng.choice([t.name for t in instance.towers]))
+    tower = instance.tower(name)
+    target = standoff_pose((tower.x, tower.y), tower.yaw, _widest(instance, name), (0.0, 0.0))
+    ep = Episode(instance)
+    skill = GoTo()
+    run = ep.run_skill(skill, GoToParams(target))
+    ep.hold(skill, HOLD_AFTER)
+    cfg = skill.config
+    run["truth"] = arrival_truth(ep, target, cfg.tolerance_pos, cfg.tolerance_yaw)
+    run["collision"] = bool(run["collided_with"])
+    run["events"] = ep.events()
+    return {
+        "tower": name,
+        "target": list(target),
+        "distance": math.hypot(target[0], target[1]),
+        "goto": run,
+    }
+
+
+def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
+    from skills.goto import GoToWithBox, GoToWithBoxParams
+    from skills.pickup import Pickup, PickupParams
+    from skills.standoff import standoff_pose
+
+    rng = trial_rng(trial)
+    sampled = base_instance(trial, settings)
+    offset = float(rng.uniform(-CARRY_YAW_OFFSET, CARRY_YAW_OFFSET))
+    name = str(rng.choice([t.name for t in sampled.towers if t.name != sampled.start_tower]))
+    start_tower = sampled.tower(sampled.start_tower)
+    start = turned_standoff(start_tower, _widest(sampled, start_tower.name), offset)
+    instance = sampled.model_copy(update={"robot_start": start})
+    ep = Episode(instance)
+    box = instance.boxes[0].name  # b1, the top of the start stack
+    start_z = float(ep.box_pos(box)[2])
+    record: dict = {"yaw_offset": offset, "tower": name, "box_centre_height": start_z}
+    pickup = Pickup()
+    run = ep.run_skill(pickup, PickupParams(box))
+    ep.hold(pickup, HOLD_AFTER)
+    run["truth"] = pickup_truth(ep, box, start_z)
+    run["events"] = ep.events()
+    record["pickup"] = run
+    if run["status"] != "success" or ep.fallen():
+        record["goto"] = None
+        return record
+    ep.session.held_box = box
+    tower = instance.tower(name)
+    here = ep.obs.base_pose[:2]
+    target = standoff_pose((tower.x, tower.y), tower.yaw, EMPTY_TOWER_BOX, here)
+    grasp = pickup.grasp
+    skill = GoToWithBox()
+    since = ep.obs.time
+    run = ep.run_skill(skill, GoToWithBoxParams(target, box, grasp.width, grasp.depth), held=box)
+    ep.hold(skill, HOLD_AFTER)
+    cfg = skill.config
+    run["truth"] = arrival_truth(ep, target, cfg.tolerance_pos, cfg.tolerance_yaw)
+    still_held = ep.support(box).kind == "held"
+    run["truth"]["box_held"] = still_held
+    if not still_held:
+        run["truth"]["success"] = False
+        run["truth"]["failed"].append("box_held")
+    run["events"] = ep.events(since)
+    run["dropped"] = not still_held or any(e["kind"] == "drop" for e in run["events"])
+    run["collision"] = bool(run["collided_with"])
+    record["target"] = list(target)
+    record["goto"] = run
+    return record
+
+
+TRIALS = {
+    "pickup-place": pickup_place_trial,
+    "goto": goto_trial,
+    "goto-with-box": goto_with_box_trial,
+}
+
+
+def run_trial(trial: Trial, settings: Settings) -> dict:
+    """One trial as a JSON-ready record; an exception becomes an ``error`` record."""
+    began = time.perf_counter()
+    record: dict = {
+        "key": trial.key,
+        **asdict(trial),
+        "setting": trial.setting,
+        "settings": asdict(settings),
+    }
+    try:
+        record.update(TRIALS[trial.scenario](trial, settings))
+        record["error"] = None
+    except Exception as error:  # a crashing skill is a result, not the end of the run
+        record["error"] = f"{type(error).__name__}: {' '.join(str(error).split())}"
+    record["wall_seconds"] = time.perf_counter() - began
+    return record
+
+
+# --- resumable runs -------------------------------------------------------------------------
+def load_finished(path: Path, settings: Settings) -> dict[str, dict]:
+    """Records already in ``path`` for ``settings``, by trial key (torn lines are skipped)."""
+    if not path.exists():
+        return {}
+    finished = {}
+    wanted = asdict(settings)
+    for line in path.read_text().splitlines():
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(record, dict) and record.get("settings") == wanted and "key" in record:
+            finished[record["key"]] = record
+    return finished
+
+
+class TrialLog:
+    """Appends one JSON line per finished trial, so a killed run loses only running trials."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
+            with path.open("a") as f:
+                f.write("\n")
+
+    def append(self, record: dict) -> None:
+        with self.path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+
+
+def run_all(
+    trials: Sequence[Trial], settings: Settings, workers: int, log: TrialLog, progress
+) -> list[dict]:
+    records = []
+    task = progress.add_task("trials", total=len(trials))
+
+    def done(record: dict) -> None:
+        log.append(record)
+        records.append(record)
+        progress.update(task, advance=1, description=record["key"])
+
+    if workers > 1 and len(trials) > 1:
+        from benchmarks import skill_bench  # by module name, so spawned workers can import it
+
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(workers, len(trials)), mp_context=context) as pool:
+            futures = [pool.submit(skill_bench.run_trial, t, settings) for t in trials]
+            for future in as_completed(futures):
+                done(future.result())
+    else:
+        for trial in trials:
+            done(run_trial(trial, settings))
+    return records
+
+
+# --- summaries ----------------------------------------------------------------------------
+def _rate(part: int, whole: int) -> float | None:
+    return part / whole if whole else None
+
+
+def _stats(values: Sequence[float]) -> dict | None:
+    values = [float(v) for v in values if v is not None]
+    if not values:
+        return None
+    ordered = sorted(values)
+    p95 = ordered[min(len(ordered) - 1, math.ceil(0.95 * len(ordered)) - 1)]
+    return {
+        "n": len(values),
+        "mean": statistics.fmean(values),
+        "median": statistics.median(values),
+        "p95": p95,
+        "max": ordered[-1],
+    }
+
+
+def _reason(run: dict) -> str:
+    """A short failure reason: the skill's (numbers stripped) or the ground-truth check."""
+    if run["status"] != "success":
+        text = run["reason"] or run["status"]
+        head = text.split(":")[0] if text.startswith(("target unreachable", "approach")) else text
+        return re.sub(r"-?\d+(\.\d+)?", "#", head)
+    return "ground truth: " + ", ".join(run["truth"]["failed"])
+
+
+def summarize_skill(runs: list[dict], extra=None) -> dict:
+    """Success by both definitions, disagreements, reasons, forces, CoM, durations."""
+    n = len(runs)
+    skill_ok = [r["status"] == "success" for r in runs]
+    truth_ok = [bool(r["truth"]["success"]) for r in runs]
+    both = sum(a and b for a, b in zip(skill_ok, truth_ok, strict=True))
+    reasons = Counter(
+        _reason(r) for r, a, b in zip(runs, skill_ok, truth_ok, strict=True) if not (a and b)
+    )
+    out = {
+        "runs": n,
+        "success": _rate(both, n),
+        "success_skill": _rate(sum(skill_ok), n),
+        "success_truth": _rate(sum(truth_ok), n),
+        "skill_yes_truth_no": sum(a and not b for a, b in zip(skill_ok, truth_ok, strict=True)),
+        "skill_no_truth_yes": sum(b and not a for a, b in zip(skill_ok, truth_ok, strict=True)),
+        "falls": sum(any(e["kind"] == "fall" for e in r["events"]) for r in runs),
+        "failure_reasons": dict(reasons.most_common()),
+        "duration_s": _stats([r["duration"] for r in runs]),
+        "duration_success_s": _stats(
+            [r["duration"] for r, a, b in zip(runs, skill_ok, truth_ok, strict=True) if a and b]
+        ),
+        "foot_force_mean_n": _stats([(r["foot_force"] or {}).get("mean") for r in runs]),
+        "foot_force_std_n": _stats([(r["foot_force"] or {}).get("std") for r in runs]),
+        "foot_left_share": _stats([(r["foot_force"] or {}).get("left_share") for r in runs]),
+        "com_error_mean_cm": _stats([100 * r["com_error"]["mean"] for r in runs if r["com_error"]]),
+        "com_offset_mean_cm": _stats(
+            [100 * r["com_offset"]["mean"] for r in runs if r["com_offset"]]
+        ),
+        "com_offset_max_cm": _stats(
+            [100 * r["com_offset"]["max"] for r in runs if r["com_offset"]]
+        ),
+    }
+    if extra:
+        out.update(extra(runs))
+    return out
+
+
+def _place_extra(runs: list[dict]) -> dict:
+    rest = [r["truth"] for r in runs if r["truth"].get("resting_upright")]
+    return {
+        "resting_upright": len(rest),
+        "position_error_cm": _stats([t["position_error_cm"] for t in rest]),
+        "yaw_error_deg": _stats([t["yaw_error_deg"] for t in rest]),
+        "height_error_cm": _stats([t["height_error_cm"] for t in rest]),
+    }
+
+
+def _goto_extra(runs: list[dict]) -> dict:
+    done = [r for r in runs if "no_fall" not in r["truth"]["failed"]]
+    within = sum(not r["truth"]["failed"] for r in runs)
+    return {
+        "within_tolerance": _rate(within, len(runs)),
+        "tolerance_cm": runs[0]["truth"]["tolerance_cm"] if runs else None,
+        "tolerance_deg": runs[0]["truth"]["tolerance_deg"] if runs else None,
+        "position_error_cm": _stats([r["truth"]["position_error_cm"] for r in done]),
+        "yaw_error_deg": _stats([r["truth"]["yaw_error_deg"] for r in done]),
+        "collision_trials": sum(bool(r["collision"]) for r in runs),
+        "dropped": sum(bool(r.get("dropped")) for r in runs),
+    }
+
+
+def summarize_setting(scenario: str, records: list[dict]) -> dict:
+    valid = [r for r in records if not r.get("error")]
+    out: dict = {"trials": len(records), "errors": len(records) - len(valid)}
+    if scenario == "pickup-place":
+        for group, chosen in (("all", valid), ("low", [r for r in valid if r["low"]])):
+            picks = [r["pickup"] for r in chosen]
+            places = [r["place"] for r in chosen if r.get("place")]
+            pick = summarize_skill(picks)
+            place = summarize_skill(places, _place_extra)
+            end_to_end = sum(
+                r["pickup"]["truth"]["success"]
+                and r["pickup"]["status"] == "success"
+                and bool(r.get("place"))
+                and r["place"]["status"] == "success"
+                and r["place"]["truth"]["success"]
+                for r in chosen
+            )
+            place["success_of_trials"] = _rate(end_to_end, len(chosen))
+            out[group] = {"trials": len(chosen), "pickup": pick, "place": place}
+        reach = [r for r in valid if r["pickup"]["reason"].startswith("target unreachable")]
+        out["unreachable"] = len(reach)
+    elif scenario == "goto":
+        out["goto"] = summarize_skill([r["goto"] for r in valid], _goto_extra)
+    else:
+        out["pickup"] = summarize_skill([r["pickup"] for r in valid])
+        out["goto_with_box"] = summarize_skill(
+            [r["goto"] for r in valid if r.get("goto")], _goto_extra
+        )
+    return out
+
+
+def summarize(records: list[dict]) -> dict:
+    summary: dict = {}
+    for scenario in SCENARIOS:
+        mine = [r for r in records if r["scenario"] == scenario]
+        if not mine:
+            continue
+        summary[scenario] = {
+            setting: summarize_setting(scenario, [r for r in mine if r["setting"] == setting])
+            for setting in ("nominal", "dr")
+            if any(r["setting"] == setting for r in mine)
+        }
+    return summary
+
+
+def _pct(value) -> str:
+    return "-" if value is None else f"{100 * value:.1f}%"
+
+
+def _mean(stats, digits: int = 1) -> str:
+    return "-" if not stats else f"{stats['mean']:.{digits}f}"
+
+
+def tables(summary: dict) -> list[Table]:
+    rows = []
+
+    def row(name: str, setting: str, s: dict, extra: str = "") -> None:
+        top = "; ".join(f"{k} ×{v}" for k, v in list(s["failure_reasons"].items())[:3])
+        rows.append(
+            (
+                name,
+                setting,
+                str(s["runs"]),
+                _pct(s["success"]),
+                f"{_pct(s['success_skill'])} / {_pct(s['success_truth'])}",
+                _mean(s["duration_s"]),
+                extra,
+                top,
+            )
+        )
+
+    for scenario, settings in summary.items():
+        for setting, s in settings.items():
+            if scenario == "pickup-place":
+                for group in ("all", "low"):
+                    g = s[group]
+                    row(f"pickup ({group})", setting, g["pickup"])
+                    p = g["place"]
+                    extra = (
+                        f"{_mean(p['position_error_cm'])} cm, {_mean(p['yaw_error_deg'])}°"
+                        if p["runs"]
+                        else ""
+                    )
+                    row(f"place ({group})", setting, p, extra)
+            elif scenario == "goto":
+                g = s["goto"]
+                extra = (
+                    f"{_mean(g['position_error_cm'])} cm, {_mean(g['yaw_error_deg'])}°, "
+                    f"coll {g['collision_trials']}"
+                )
+                row("goto", setting, g, extra)
+            else:
+                row("pickup (b1 on stack)", setting, s["pickup"])
+                g = s["goto_with_box"]
+                extra = (
+                    f"{_mean(g['position_error_cm'])} cm, {_mean(g['yaw_error_deg'])}°, "
+                    f"coll {g['collision_trials']}, drop {g['dropped']}"
+                )
+                row("goto-with-box", setting, g, extra)
+    table = Table(title="skill benchmark (success: skill and ground truth agree)")
+    for column in (
+        "skill",
+        "setting",
+        "runs",
+        "success",
+        "skill / truth",
+        "time s",
+        "errors",
+        "top failures",
+    ):
+        table.add_column(column)
+    for r in rows:
+        table.add_row(*r)
+    return [table]
+
+
+def git_state() -> dict:
+    """The commit the skills ran at and the files that differed from it (best effort)."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.splitlines()
+    except (OSError, subprocess.CalledProcessError):
+        return {"commit": None, "modified": None}
+    return {"commit": commit, "modified": [line[3:] for line in dirty]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    import mujoco
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenarios", nargs="+", choices=SCENARIOS, default=list(SCENARIOS))
+    parser.add_argument(
+        "--trials", type=int, help="trials per scenario and setting (1000; --quick 2)"
+    )
+    parser.add_argument("--dr", choices=("both", "on", "off"), default="on")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--quick", action="store_true", help="CI-sized: 2 trials each")
+    parser.add_argument("--seed", type=int, default=0, help="base seed: trial i uses seed + i")
+    parser.add_argument("--robot", default="g1", help=argparse.SUPPRESS)
+    parser.add_argument("--out", type=Path, help="summary JSON (results/skill_bench[_quick].json)")
+    parser.add_argument("--out-dir", type=Path, help="where trials.jsonl is kept")
+    args = parser.parse_args(argv)
+    stem = "skill_bench_quick" if args.quick else "skill_bench"
+    out = args.out or RESULTS / f"{stem}.json"
+    out_dir = args.out_dir or RESULTS / stem
+    n_trials = args.trials if args.trials is not None else (2 if args.quick else 1000)
+    if n_trials < 1 or args.workers < 1:
+        parser.error("--trials and --workers must be at least 1")
+    if args.seed < 0:
+        parser.error("--seed must be a non-negative integer")
+    settings = Settings(robot=args.robot)
+    dr_settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.dr]
+    scenarios = [s for s in SCENARIOS if s in args.scenarios]
+
+    trials = make_trials(scenarios, n_trials, dr_settings, args.seed)
+    log = TrialLog(out_dir / "trials.jsonl")
+    finished = load_finished(log.path, settings)
+    todo = [t for t in trials if t.key not in finished]
+    console = Console(width=max(Console().width, 140))
+    console.print(
+        f"{len(trials)} trials, {len(trials) - len(todo)} already in {log.path}, "
+        f"{len(todo)} to run on {args.workers} workers"
+    )
+    started = time.time()
+    with Progress(console=console, transient=True) as progress:
+        new = run_all(todo, settings, args.workers, log, progress)
+    by_key = finished | {r["key"]: r for r in new}
+    records = [by_key[t.key] for t in trials]
+    summary = summarize(records)
+    result = {
+        "benchmark": "skills",
+        "hanoi_tamp": __version__,
+        "mujoco": mujoco.__version__,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "git": git_state(),
+        "command": "python -m benchmarks.skill_bench " + " ".join(argv or sys.argv[1:]),
+        "settings": asdict(settings)
+        | {
+            "trials": n_trials,
+            "dr": args.dr,
+            "scenarios": scenarios,
+            "workers": args.workers,
+            "seeds": f"{args.seed}..{args.seed + n_trials - 1} (trial i: seed {args.seed} + i)",
+        },
+        "ranges": {
+            "box_edge_m": BOX_RANGES["edge_m"],
+            "box_edge_note": "published skill-training ranges, edges restricted to what fits "
+            "between the G1's hands (0.20-0.40 m)",
+            "box_mass_kg": BOX_RANGES["mass_kg"],
+            "box_friction": BOX_RANGES["friction"],
+            "support_height_m": SUPPORT_RANGE,
+            "floor_share": FLOOR_SHARE,
+            "yaw_offset_deg": math.degrees(YAW_OFFSET),
+            "low_support_m": LOW_SUPPORT,
+        },
+        "definitions": {
+            "success": "the skill reported success and the ground-truth check passed",
+            "pickup_truth": f"after {HOLD_AFTER_PICKUP:g} s holding: no fall, box centre "
+            f"> {100 * LIFTED:g} cm above its start, touching only the robot",
+            "place_truth": f"after {HOLD_AFTER:g} s standing: no fall, box resting on its "
+            f"support (platform or floor) untouched, tilt < {math.degrees(UPRIGHT):g}°, "
+            f"planar error <= {100 * PLACE_POSITION_TOLERANCE:g} cm, height error <= "
+            f"{100 * PLACE_HEIGHT_TOLERANCE:g} cm",
+            "goto_truth": "after 1 s standing: no fall, true pelvis pose within the skill's "
+            "stated tolerance of the target (GoTo 5 cm / 4°, carrying 6 cm / 4°); "
+            "goto-with-box also needs the box still held",
+            "position_error": "Place: planar distance of the resting box's centre from the "
+            "tower; GoTo: of the pelvis from the target (true poses), over runs that did "
+            "not fall (Place: over boxes resting upright)",
+            "yaw_error": "Place: box yaw to the tower's, mod 90°; GoTo: pelvis yaw to target",
+            "foot_force": "normal force under each foot (backend.foot_forces()) every 20 ms "
+            "over the skill; mean/std pooled over both feet",
+            "com_error": "controller's planar measured-vs-planned CoM error (diagnostics), "
+            "mean over the skill",
+            "com_offset": "ground truth: planar distance from the robot's CoM (plus the "
+            "held box) to the midpoint of the foot frames, over double-support ticks",
+            "collision": "any contact between a robot geom (or the held box) and another "
+            "box's geom after a skill tick",
+        },
+        "wall_seconds": time.time() - started,
+        "trials_run": len(new),
+        "trials_reused": len(trials) - len(todo),
+        "errors": [{"key": r["key"], "error": r["error"]} for r in records if r.get("error")],
+        "summary": summary,
+    }
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1) + "\n")
+    for t in tables(summary):
+        console.print(t)
+    if result["errors"]:
+        console.print(f"{len(result['errors'])} trials raised; first: {result['errors'][0]}")
+    console.print(f"results: {out}  (trials: {log.path})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
