@@ -49,6 +49,7 @@ class GoToConfig:
     tolerance_pos: float = 0.05  # m; arrival tolerance (3 cm did not converge: steps are coarser)
     tolerance_yaw: float = math.radians(4.0)
     settle_time: float = 0.8  # s of standing before the arrival is checked
+    start_hold: float = 1.5  # s of standing before the first step
     max_fine_tries: int = 6
     forward_undershoot: float = 0.7  # share of a forward fine correction commanded
     fine_min_time: float = 1.0  # s; a fine correction lasts at least this (two steps)
@@ -84,7 +85,7 @@ CARRY_CONFIG = GoToConfig(
 class _Leg:
     """What the walk is doing now."""
 
-    phase: str  # "back off", "waypoint", "final turn", "fine", "settle"
+    phase: str  # "hold", "back off", "waypoint", "final turn", "fine", "settle"
     since: float = 0.0
     tries: int = 0
     waypoints: list[tuple[float, float]] = field(default_factory=list)
@@ -126,8 +127,8 @@ class GoTo(Skill):
         x, y, _ = obs.base_pose
         inflation = self.footprint + self.config.clearance
         waypoints = plan_route((x, y), self.target[:2], obs.obstacles, inflation)
-        start_phase = "back off" if self._inside_a_stack(obs) else "waypoint"
-        self.leg = _Leg(start_phase, since=obs.time, waypoints=waypoints)
+        self.first_phase = "back off" if self._inside_a_stack(obs) else "waypoint"
+        self.leg = _Leg("hold", since=obs.time, waypoints=waypoints)
         length = sum(math.dist(a, b) for a, b in zip([(x, y), *waypoints], waypoints, strict=False))
         self.timeout = self.config.timeout_base + self.config.timeout_per_m * length
         self.route_clearance = route_clearance((x, y), waypoints, obs.obstacles)
@@ -153,6 +154,13 @@ class GoTo(Skill):
             return self.hold_directive(obs)
         x, y, yaw = obs.base_pose
         leg = self.leg
+        if leg.phase == "hold":
+            # Stand a moment first: a walk begun while the feet are still coming together
+            # after the last skill's stop starts too fast (measured: the G1 fell 4 s into a
+            # walk begun 0.8 s after a stop, not 2.8 s after).
+            if obs.time - leg.since >= cfg.start_hold:
+                self._enter(self.first_phase, obs)
+            return self._stand(obs)
         if leg.phase == "back off":
             if not self._inside_a_stack(obs) or obs.time - leg.since > 8.0:
                 self._enter("waypoint", obs)

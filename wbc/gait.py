@@ -38,7 +38,10 @@ class GaitConfig:
     swing_height: float = 0.07
     max_stride: float = 0.30  # m of body travel per step
     max_turn: float = 0.55  # rad per step
-    step_adjust: float = 1.0  # share of the predicted DCM error at touchdown added to a step
+    # share of the predicted DCM error at touchdown added to a step; measured on 6 seeds of
+    # turn-walk-turn GoTos at 0.25 m/s: 1.0 fell 6/6, 0.7 3/6, 0.4 1/6, 0.0 4/6 (the ZMP
+    # feedback corrects the same error: the two together overcorrect)
+    step_adjust: float = 0.4
     max_adjust: float = 0.15  # m
 
 

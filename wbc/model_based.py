@@ -72,7 +72,10 @@ class WBCConfig:
     hand_force_max: float = 80.0  # N
     hand_force_joints: int = 4  # proximal arm joints (shoulder, elbow) that exert it; the
     # wrists only hold their servo targets, so the force does not twist the palms
-    load_estimation: bool = False  # estimate what the hands carry from the arm torques
+    # estimate what the hands carry from the arm torques; measured: needed to walk with a
+    # 3 kg box (the quick carry course falls 4/4 without it), but it reads a 2.4 kg box as
+    # 3.3-4.4 kg while squeezed, and squatting 10 cm with the box then falls (see docs/wbc.md)
+    load_estimation: bool = True
     load_filter: float = 1.0  # s, low-pass time constant of the load estimate
     max_hand_load: float = 4.0  # kg per hand
 
