@@ -131,6 +131,10 @@ class Pickup(Skill):
                 self.fail(f"box {self.box} not perceived ({seen})")
             return Directive(stand=True)
         grasp = box_grasp(obs, self.box)
+        if abs(grasp.yaw) > cfg.max_yaw and self.approach is None:
+            # Turned (knocked, or a stack at an angle): step round to face it square-on.
+            self._start_approach(obs, grasp, standoff_distance(grasp.depth, self.body))
+            return Directive(stand=True)
         if abs(grasp.yaw) > cfg.max_yaw:
             self.fail(
                 f"box {self.box} is turned {math.degrees(grasp.yaw):.0f}° from square-on; "

@@ -138,17 +138,30 @@ def test_pickup_waits_for_an_unseen_box_then_fails():
     assert outcome.status is SkillStatus.FAILURE and "not perceived" in outcome.reason
 
 
-@pytest.mark.parametrize(
-    ("pos", "yaw", "reason"),
-    [((0.36, 0.0, 0.15), 0.0, "unreachable"), ((0.36, 0.0, 0.78), 0.5, "square-on")],
-)
-def test_pickup_refuses_what_the_hands_cannot_take(pos, yaw, reason):
-    box = BoxObservation("b1", np.array(pos), yaw, np.full(3, 0.28))
+def test_pickup_refuses_a_box_out_of_reach():
+    box = BoxObservation("b1", np.array([0.36, 0.0, 0.15]), 0.0, np.full(3, 0.28))
     pickup = Pickup()
     obs = _obs(boxes={"b1": box})
     pickup.start(obs, PickupParams("b1"))
     pickup.step(obs)
-    assert pickup.status.status is SkillStatus.FAILURE and reason in pickup.status.reason
+    assert pickup.status.status is SkillStatus.FAILURE and "unreachable" in pickup.status.reason
+
+
+def test_pickup_steps_round_a_turned_box_then_takes_it_square_on():
+    box = BoxObservation("b1", np.array([0.4, 0.0, 0.78]), 0.5, np.full(3, 0.28))
+    robot = KinematicRobot()
+    pickup = Pickup()
+    obs = _obs(boxes={"b1": box})
+    pickup.start(obs, PickupParams("b1"))
+    pickup.step(obs)
+    assert pickup.phase == "approach"
+    for _ in range(3000):
+        obs = robot.tick(pickup.step(obs))
+        obs.boxes["b1"] = box  # the box stays where it is, perceived
+        if pickup.phase == "lower" or pickup.status.done:
+            break
+    assert pickup.phase == "lower", pickup.status.reason
+    assert abs(robot.pose[2] - 0.5) < math.radians(5)
 
 
 def test_place_on_the_floor_is_reported_unreachable():
