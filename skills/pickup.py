@@ -13,14 +13,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from skills.base import Observation, Skill
+from skills.base import Observation
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import GoTo, GoToConfig, GoToParams
 from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands
+from skills.manipulation import ManipulationSkill
 from skills.reach import (
     BoxGrasp,
     HandServo,
-    Posture,
     ReachError,
     box_grasp,
     hand_targets,
@@ -55,10 +55,11 @@ class PickupParams:
     box: str
 
 
-class Pickup(Skill):
+class Pickup(ManipulationSkill):
     """Pick up ``params.box``; ends standing with the box held at the chest."""
 
     name = "pickup"
+    first_phase = "perceive"
 
     def __init__(
         self,
@@ -67,17 +68,9 @@ class Pickup(Skill):
         body: BodyGeometry = G1_BODY,
         goto: GoToConfig | None = None,
     ):
-        super().__init__()
-        self.config = config or PickupConfig()
-        self.grip = grip or GripConfig()
-        self.body = body
-        self.goto_config = goto or GoToConfig()
+        super().__init__(config or PickupConfig(), grip, body, goto or GoToConfig())
         self.box = ""
-        self.phase = "perceive"
-        self.since = 0.0
         self.grasp: BoxGrasp | None = None
-        self.posture: Posture | None = None
-        self.approach: GoTo | None = None
         self.start_z = 0.0
         self.loss = LossDetector(self.grip)
         self.servo = HandServo()
@@ -85,12 +78,6 @@ class Pickup(Skill):
     def _start(self, obs: Observation, params: PickupParams) -> None:
         self.box = params.box
         self._enter("perceive", obs)
-
-    def _enter(self, phase: str, obs: Observation) -> None:
-        self.phase, self.since = phase, obs.time
-
-    def _in_phase(self, obs: Observation) -> float:
-        return obs.time - self.since
 
     def hold_directive(self, obs: Observation) -> Directive:
         if self.status.status.value == "success" and self.grasp is not None:
@@ -101,14 +88,9 @@ class Pickup(Skill):
         return Directive(stand=True)
 
     def _step(self, obs: Observation) -> Directive:
-        cfg = self.config
-        if self.elapsed(obs) > cfg.timeout:
-            self.fail(f"timeout after {cfg.timeout:.0f} s in phase {self.phase}")
-            return self.hold_directive(obs)
         if self.grasp is not None and self.phase in ("lower", "reach"):
             self._track_box(obs)
-        handler = getattr(self, f"_phase_{self.phase.replace(' ', '_')}")
-        return handler(obs)
+        return self._run_phase(obs)
 
     def _track_box(self, obs: Observation) -> None:
         """Re-express the box in the base frame every tick.
@@ -179,16 +161,6 @@ class Pickup(Skill):
         self.approach = GoTo(self.goto_config, self.body)
         self.approach.start(obs, GoToParams(target))
         self._enter("approach", obs)
-
-    def _phase_approach(self, obs: Observation) -> Directive:
-        directive = self.approach.step(obs)
-        outcome = self.approach.status
-        if outcome.done:
-            if outcome.status.value == "failure":
-                self.fail(f"approach failed: {outcome.reason}")
-            else:
-                self._enter("perceive", obs)
-        return directive
 
     def _phase_lower(self, obs: Observation) -> Directive:
         cfg, posture, grasp = self.config, self.posture, self.grasp
@@ -266,13 +238,5 @@ class Pickup(Skill):
             stand=True,
             base_height=height,
             base_pitch=start.base_pitch * (1 - rise),
-            hands=self.servo.command(obs, hands),
-        )
-
-    def _posture(self, obs: Observation, posture: Posture, hands: dict) -> Directive:
-        return Directive(
-            stand=True,
-            base_height=posture.base_height,
-            base_pitch=posture.base_pitch,
             hands=self.servo.command(obs, hands),
         )

@@ -15,11 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skills.base import Observation, Skill, wrap_angle
+from skills.base import Observation, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
-from skills.grip import GripConfig, LossDetector, hold_hands, squeeze_hands
-from skills.reach import HandServo, Posture, ReachError, posture_for
+from skills.grip import GripConfig, hold_hands, squeeze_hands
+from skills.manipulation import ManipulationSkill
+from skills.reach import ReachError, posture_for
 from skills.standoff import standoff_distance
 from wbc.directive import Directive
 
@@ -58,10 +59,11 @@ class PlaceParams:
     support_height: float | None = None  # m; a known surface (a table) instead of the floor
 
 
-class Place(Skill):
+class Place(ManipulationSkill):
     """Set ``params.box`` down at ``params.location``; ends standing clear of the stack."""
 
     name = "place"
+    first_phase = "plan"
 
     def __init__(
         self,
@@ -70,20 +72,10 @@ class Place(Skill):
         body: BodyGeometry = G1_BODY,
         goto: GoToConfig | None = None,
     ):
-        super().__init__()
-        self.config = config or PlaceConfig()
-        self.grip = grip or GripConfig()
-        self.body = body
-        self.goto_config = goto or CARRY_CONFIG
+        super().__init__(config or PlaceConfig(), grip, body, goto or CARRY_CONFIG)
         self.params: PlaceParams | None = None
-        self.phase = "plan"
-        self.since = 0.0
         self.size = np.full(3, 0.3)
         self.support = 0.0
-        self.posture: Posture | None = None
-        self.approach: GoToWithBox | None = None
-        self.loss = LossDetector(self.grip)
-        self.servo = HandServo()
         self.step_back_from: tuple[float, float] | None = None
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
 
@@ -91,12 +83,6 @@ class Place(Skill):
     def _start(self, obs: Observation, params: PlaceParams) -> None:
         self.params = params
         self._enter("plan", obs)
-
-    def _enter(self, phase: str, obs: Observation) -> None:
-        self.phase, self.since = phase, obs.time
-
-    def _in_phase(self, obs: Observation) -> float:
-        return obs.time - self.since
 
     @property
     def width(self) -> float:
@@ -108,13 +94,10 @@ class Place(Skill):
         return Directive(stand=True)
 
     def _step(self, obs: Observation) -> Directive:
-        if self.elapsed(obs) > self.config.timeout:
-            self.fail(f"timeout after {self.config.timeout:.0f} s in phase {self.phase}")
-            return self.hold_directive(obs)
         if self.phase in ("approach", "lower", "descend") and self.loss.lost(obs, self.width):
             self.fail(f"lost the box before setting it down (phase {self.phase})")
             return Directive(stand=True)
-        return getattr(self, f"_phase_{self.phase.replace(' ', '_')}")(obs)
+        return self._run_phase(obs)
 
     # --- geometry -------------------------------------------------------------------
     def _target_in_base(self, obs: Observation) -> tuple[np.ndarray, float]:
@@ -177,16 +160,6 @@ class Place(Skill):
             obs, GoToWithBoxParams(target, self.params.box, self.width, float(self.size[0]))
         )
         self._enter("approach", obs)
-
-    def _phase_approach(self, obs: Observation) -> Directive:
-        directive = self.approach.step(obs)
-        outcome = self.approach.status
-        if outcome.done:
-            if outcome.status.value == "failure":
-                self.fail(f"approach failed: {outcome.reason}")
-            else:
-                self._enter("plan", obs)
-        return directive
 
     def _phase_lower(self, obs: Observation) -> Directive:
         cfg, posture = self.config, self.posture
@@ -269,15 +242,6 @@ class Place(Skill):
         else:
             self.succeed()
         return Directive(stand=True)
-
-    def _posture(
-        self, obs: Observation, posture: Posture, hands: dict, servo: bool = True
-    ) -> Directive:
-        if servo:
-            hands = self.servo.command(obs, hands)
-        return Directive(
-            stand=True, base_height=posture.base_height, base_pitch=posture.base_pitch, hands=hands
-        )
 
 
 def replace_x(point: np.ndarray, x: float) -> np.ndarray:

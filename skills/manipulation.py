@@ -1,0 +1,74 @@
+"""What Pickup and Place share: named phases, the grip and body, a posture directive, approaches.
+
+A manipulation skill runs as a sequence of named phases, each handled by a
+``_phase_<name>`` method; ``_enter`` switches phase and ``_in_phase`` says for
+how long the current one has run.  When the target is out of the hands'
+range, the skill steps round with an internal GoTo (its ``approach``) and then
+re-enters its planning phase.
+"""
+
+from __future__ import annotations
+
+from skills.base import Observation, Skill
+from skills.body import BodyGeometry
+from skills.goto import GoTo, GoToConfig
+from skills.grip import GripConfig, LossDetector
+from skills.reach import HandServo, Posture
+from wbc.directive import Directive
+
+
+class ManipulationSkill(Skill):
+    """Base of Pickup and Place (see the module docstring)."""
+
+    first_phase = "plan"
+
+    def __init__(
+        self,
+        config,
+        grip: GripConfig | None,
+        body: BodyGeometry,
+        goto: GoToConfig,
+    ):
+        super().__init__()
+        self.config = config
+        self.grip = grip or GripConfig()
+        self.body = body
+        self.goto_config = goto
+        self.phase = self.first_phase
+        self.since = 0.0
+        self.posture: Posture | None = None
+        self.approach: GoTo | None = None
+        self.loss = LossDetector(self.grip)
+        self.servo = HandServo()
+
+    def _enter(self, phase: str, obs: Observation) -> None:
+        self.phase, self.since = phase, obs.time
+
+    def _in_phase(self, obs: Observation) -> float:
+        return obs.time - self.since
+
+    def _run_phase(self, obs: Observation) -> Directive:
+        if self.elapsed(obs) > self.config.timeout:
+            self.fail(f"timeout after {self.config.timeout:.0f} s in phase {self.phase}")
+            return self.hold_directive(obs)
+        return getattr(self, f"_phase_{self.phase.replace(' ', '_')}")(obs)
+
+    def _phase_approach(self, obs: Observation) -> Directive:
+        directive = self.approach.step(obs)
+        outcome = self.approach.status
+        if outcome.done:
+            if outcome.status.value == "failure":
+                self.fail(f"approach failed: {outcome.reason}")
+            else:
+                self._enter(self.first_phase, obs)
+        return directive
+
+    def _posture(
+        self, obs: Observation, posture: Posture, hands: dict, servo: bool = True
+    ) -> Directive:
+        """Stand at ``posture``, hands at ``hands`` (height-servoed unless ``servo`` is off)."""
+        if servo:
+            hands = self.servo.command(obs, hands)
+        return Directive(
+            stand=True, base_height=posture.base_height, base_pitch=posture.base_pitch, hands=hands
+        )
