@@ -66,29 +66,22 @@ is recorded as an ``error`` and the run goes on.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import multiprocessing
-import os
-import platform
 import re
 import statistics
 import sys
 import time
 from collections import Counter
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import numpy as np
 from rich.console import Console
-from rich.progress import Progress
 from rich.table import Table
 
-from hanoi_tamp import __version__
+from benchmarks import trials
+from benchmarks.trials import rate
 
-RESULTS = Path(__file__).resolve().parent / "results"
 SCENARIOS = ("pickup-place", "goto", "goto-with-box")
 BENCH_VERSION = 1  # bump when a change makes old trial records incomparable
 
@@ -123,14 +116,10 @@ class Settings:
 
 
 @dataclass(frozen=True)
-class Trial:
+class Trial(trials.Seeded):
     scenario: str
     dr: bool
     seed: int
-
-    @property
-    def setting(self) -> str:
-        return "dr" if self.dr else "nominal"
 
     @property
     def key(self) -> str:
@@ -374,6 +363,11 @@ def _mean_max(values: Sequence[float]) -> dict | None:
 
 
 # --- ground-truth checks ---------------------------------------------------------------
+def _verdict(checks: dict[str, bool]) -> dict:
+    """``success`` when every check passed, and the names of those that ``failed``."""
+    return {"success": all(checks.values()), "failed": [k for k, ok in checks.items() if not ok]}
+
+
 def pickup_truth(ep: Episode, box: str, start_z: float) -> dict:
     pos = ep.box_pos(box)
     support = ep.support(box)
@@ -382,9 +376,7 @@ def pickup_truth(ep: Episode, box: str, start_z: float) -> dict:
         "lifted": bool(pos[2] > start_z + LIFTED),
         "held_only": support.kind == "held",
     }
-    return {
-        "success": all(checks.values()),
-        "failed": [k for k, ok in checks.items() if not ok],
+    return _verdict(checks) | {
         "box_rise": float(pos[2] - start_z),
         "support": support.kind,
         "on_platform": support.on_platform,
@@ -407,9 +399,7 @@ def place_truth(ep: Episode, box: str, target: tuple[float, float, float], suppo
         "position": position <= PLACE_POSITION_TOLERANCE,
         "height": height <= PLACE_HEIGHT_TOLERANCE,
     }
-    return {
-        "success": all(checks.values()),
-        "failed": [k for k, ok in checks.items() if not ok],
+    return _verdict(checks) | {
         "position_error_cm": 100 * position,
         "height_error_cm": 100 * height,
         "yaw_error_deg": math.degrees(_mod90(ep.box_yaw(box) - target[2])),
@@ -429,9 +419,7 @@ def arrival_truth(ep: Episode, target, pos_tol: float, yaw_tol: float) -> dict:
         "position": position <= pos_tol,
         "yaw": yaw_error <= yaw_tol,
     }
-    return {
-        "success": all(checks.values()),
-        "failed": [k for k, ok in checks.items() if not ok],
+    return _verdict(checks) | {
         "position_error_cm": 100 * position,
         "yaw_error_deg": math.degrees(yaw_error),
         "tolerance_cm": 100 * pos_tol,
@@ -440,9 +428,30 @@ def arrival_truth(ep: Episode, target, pos_tol: float, yaw_tol: float) -> dict:
 
 
 # --- trials ------------------------------------------------------------------------------
+def run_pickup(ep: Episode, box: str, hold: float):
+    """Pick ``box`` up, hold it ``hold`` s, then check ground truth: (the skill, its run)."""
+    from skills.pickup import Pickup, PickupParams
+
+    start_z = float(ep.box_pos(box)[2])
+    pickup = Pickup()
+    run = ep.run_skill(pickup, PickupParams(box))
+    ep.hold(pickup, hold)
+    run["truth"] = pickup_truth(ep, box, start_z)
+    run["events"] = ep.events()
+    return pickup, run
+
+
+def run_arrival(ep: Episode, skill, params, target, held: str | None = None) -> dict:
+    """Run a GoTo-like ``skill``, stand :data:`HOLD_AFTER` s, check arrival at ``target``."""
+    run = ep.run_skill(skill, params, held=held)
+    ep.hold(skill, HOLD_AFTER)
+    cfg = skill.config
+    run["truth"] = arrival_truth(ep, target, cfg.tolerance_pos, cfg.tolerance_yaw)
+    return run
+
+
 def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
     from hanoi_tamp.world.instance import HanoiInstance
-    from skills.pickup import Pickup, PickupParams
     from skills.place import Place, PlaceParams
 
     draw = draw_pickup(trial_rng(trial))
@@ -458,18 +467,13 @@ def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
     )
     ep = Episode(instance)
     name = box.name
-    start_z = float(ep.box_pos(name)[2])
     record: dict = {
         "draw": asdict(draw),
         "support": draw.support,
         "low": draw.support < LOW_SUPPORT,
-        "box_centre_height": start_z,
+        "box_centre_height": float(ep.box_pos(name)[2]),
     }
-    pickup = Pickup()
-    run = ep.run_skill(pickup, PickupParams(name))
-    ep.hold(pickup, HOLD_AFTER_PICKUP)
-    run["truth"] = pickup_truth(ep, name, start_z)
-    run["events"] = ep.events()
+    _, run = run_pickup(ep, name, HOLD_AFTER_PICKUP)
     record["pickup"] = run
     if run["status"] != "success" or ep.fallen():
         record["place"] = None
@@ -510,11 +514,7 @@ def goto_trial(trial: Trial, settings: Settings) -> dict:
     tower = instance.tower(name)
     target = standoff_pose((tower.x, tower.y), tower.yaw, _widest(instance, name), (0.0, 0.0))
     ep = Episode(instance)
-    skill = GoTo()
-    run = ep.run_skill(skill, GoToParams(target))
-    ep.hold(skill, HOLD_AFTER)
-    cfg = skill.config
-    run["truth"] = arrival_truth(ep, target, cfg.tolerance_pos, cfg.tolerance_yaw)
+    run = run_arrival(ep, GoTo(), GoToParams(target), target)
     run["collision"] = bool(run["collided_with"])
     run["events"] = ep.events()
     return {
@@ -527,7 +527,6 @@ def goto_trial(trial: Trial, settings: Settings) -> dict:
 
 def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
     from skills.goto import GoToWithBox, GoToWithBoxParams
-    from skills.pickup import Pickup, PickupParams
     from skills.standoff import standoff_pose
 
     rng = trial_rng(trial)
@@ -541,11 +540,7 @@ def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
     box = instance.boxes[0].name  # b1, the top of the start stack
     start_z = float(ep.box_pos(box)[2])
     record: dict = {"yaw_offset": offset, "tower": name, "box_centre_height": start_z}
-    pickup = Pickup()
-    run = ep.run_skill(pickup, PickupParams(box))
-    ep.hold(pickup, HOLD_AFTER)
-    run["truth"] = pickup_truth(ep, box, start_z)
-    run["events"] = ep.events()
+    pickup, run = run_pickup(ep, box, HOLD_AFTER)
     record["pickup"] = run
     if run["status"] != "success" or ep.fallen():
         record["goto"] = None
@@ -555,12 +550,9 @@ def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
     here = ep.obs.base_pose[:2]
     target = standoff_pose((tower.x, tower.y), tower.yaw, EMPTY_TOWER_BOX, here)
     grasp = pickup.grasp
-    skill = GoToWithBox()
     since = ep.obs.time
-    run = ep.run_skill(skill, GoToWithBoxParams(target, box, grasp.width, grasp.depth), held=box)
-    ep.hold(skill, HOLD_AFTER)
-    cfg = skill.config
-    run["truth"] = arrival_truth(ep, target, cfg.tolerance_pos, cfg.tolerance_yaw)
+    params = GoToWithBoxParams(target, box, grasp.width, grasp.depth)
+    run = run_arrival(ep, GoToWithBox(), params, target, held=box)
     still_held = ep.support(box).kind == "held"
     run["truth"]["box_held"] = still_held
     if not still_held:
@@ -583,84 +575,10 @@ TRIALS = {
 
 def run_trial(trial: Trial, settings: Settings) -> dict:
     """One trial as a JSON-ready record; an exception becomes an ``error`` record."""
-    began = time.perf_counter()
-    record: dict = {
-        "key": trial.key,
-        **asdict(trial),
-        "setting": trial.setting,
-        "settings": asdict(settings),
-    }
-    try:
-        record.update(TRIALS[trial.scenario](trial, settings))
-        record["error"] = None
-    except Exception as error:  # a crashing skill is a result, not the end of the run
-        record["error"] = f"{type(error).__name__}: {' '.join(str(error).split())}"
-    record["wall_seconds"] = time.perf_counter() - began
-    return record
-
-
-# --- resumable runs -------------------------------------------------------------------------
-def load_finished(path: Path, settings: Settings) -> dict[str, dict]:
-    """Records already in ``path`` for ``settings``, by trial key (torn lines are skipped)."""
-    if not path.exists():
-        return {}
-    finished = {}
-    wanted = asdict(settings)
-    for line in path.read_text().splitlines():
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        if isinstance(record, dict) and record.get("settings") == wanted and "key" in record:
-            finished[record["key"]] = record
-    return finished
-
-
-class TrialLog:
-    """Appends one JSON line per finished trial, so a killed run loses only running trials."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
-            with path.open("a") as f:
-                f.write("\n")
-
-    def append(self, record: dict) -> None:
-        with self.path.open("a") as f:
-            f.write(json.dumps(record) + "\n")
-
-
-def run_all(
-    trials: Sequence[Trial], settings: Settings, workers: int, log: TrialLog, progress
-) -> list[dict]:
-    records = []
-    task = progress.add_task("trials", total=len(trials))
-
-    def done(record: dict) -> None:
-        log.append(record)
-        records.append(record)
-        progress.update(task, advance=1, description=record["key"])
-
-    if workers > 1 and len(trials) > 1:
-        from benchmarks import skill_bench  # by module name, so spawned workers can import it
-
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(min(workers, len(trials)), mp_context=context) as pool:
-            futures = [pool.submit(skill_bench.run_trial, t, settings) for t in trials]
-            for future in as_completed(futures):
-                done(future.result())
-    else:
-        for trial in trials:
-            done(run_trial(trial, settings))
-    return records
+    return trials.run_trial(TRIALS[trial.scenario], trial, settings)
 
 
 # --- summaries ----------------------------------------------------------------------------
-def _rate(part: int, whole: int) -> float | None:
-    return part / whole if whole else None
-
-
 def _stats(values: Sequence[float]) -> dict | None:
     values = [float(v) for v in values if v is not None]
     if not values:
@@ -696,9 +614,9 @@ def summarize_skill(runs: list[dict], extra=None) -> dict:
     )
     out = {
         "runs": n,
-        "success": _rate(both, n),
-        "success_skill": _rate(sum(skill_ok), n),
-        "success_truth": _rate(sum(truth_ok), n),
+        "success": rate(both, n),
+        "success_skill": rate(sum(skill_ok), n),
+        "success_truth": rate(sum(truth_ok), n),
         "skill_yes_truth_no": sum(a and not b for a, b in zip(skill_ok, truth_ok, strict=True)),
         "skill_no_truth_yes": sum(b and not a for a, b in zip(skill_ok, truth_ok, strict=True)),
         "falls": sum(any(e["kind"] == "fall" for e in r["events"]) for r in runs),
@@ -737,7 +655,7 @@ def _goto_extra(runs: list[dict]) -> dict:
     done = [r for r in runs if "no_fall" not in r["truth"]["failed"]]
     within = sum(not r["truth"]["failed"] for r in runs)
     return {
-        "within_tolerance": _rate(within, len(runs)),
+        "within_tolerance": rate(within, len(runs)),
         "tolerance_cm": runs[0]["truth"]["tolerance_cm"] if runs else None,
         "tolerance_deg": runs[0]["truth"]["tolerance_deg"] if runs else None,
         "position_error_cm": _stats([r["truth"]["position_error_cm"] for r in done]),
@@ -764,7 +682,7 @@ def summarize_setting(scenario: str, records: list[dict]) -> dict:
                 and r["place"]["truth"]["success"]
                 for r in chosen
             )
-            place["success_of_trials"] = _rate(end_to_end, len(chosen))
+            place["success_of_trials"] = rate(end_to_end, len(chosen))
             out[group] = {"trials": len(chosen), "pickup": pick, "place": place}
         reach = [r for r in valid if r["pickup"]["reason"].startswith("target unreachable")]
         out["unreachable"] = len(reach)
@@ -863,84 +781,42 @@ def tables(summary: dict) -> list[Table]:
     return [table]
 
 
-def git_state() -> dict:
-    """The commit the skills ran at and the files that differed from it (best effort)."""
-    import subprocess
-
-    root = Path(__file__).resolve().parent.parent
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.splitlines()
-    except (OSError, subprocess.CalledProcessError):
-        return {"commit": None, "modified": None}
-    return {"commit": commit, "modified": [line[3:] for line in dirty]}
-
-
 def main(argv: list[str] | None = None) -> int:
-    import mujoco
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", nargs="+", choices=SCENARIOS, default=list(SCENARIOS))
-    parser.add_argument(
-        "--trials", type=int, help="trials per scenario and setting (1000; --quick 2)"
+    trials.add_trial_arguments(
+        parser,
+        SCENARIOS,
+        trials_help="trials per scenario and setting (1000; --quick 2)",
+        dr_default="on",
+        quick_help="CI-sized: 2 trials each",
     )
-    parser.add_argument("--dr", choices=("both", "on", "off"), default="on")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--quick", action="store_true", help="CI-sized: 2 trials each")
     parser.add_argument("--seed", type=int, default=0, help="base seed: trial i uses seed + i")
     parser.add_argument("--robot", default="g1", help=argparse.SUPPRESS)
-    parser.add_argument("--out", type=Path, help="summary JSON (results/skill_bench[_quick].json)")
-    parser.add_argument("--out-dir", type=Path, help="where trials.jsonl is kept")
+    trials.add_output_arguments(parser, "skill_bench")
     args = parser.parse_args(argv)
-    stem = "skill_bench_quick" if args.quick else "skill_bench"
-    out = args.out or RESULTS / f"{stem}.json"
-    out_dir = args.out_dir or RESULTS / stem
-    n_trials = args.trials if args.trials is not None else (2 if args.quick else 1000)
-    if n_trials < 1 or args.workers < 1:
-        parser.error("--trials and --workers must be at least 1")
+    options = trials.resolve_options(parser, args, "skill_bench", SCENARIOS, full_trials=1000)
     if args.seed < 0:
         parser.error("--seed must be a non-negative integer")
     settings = Settings(robot=args.robot)
-    dr_settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.dr]
-    scenarios = [s for s in SCENARIOS if s in args.scenarios]
+    n_trials = options.trials
 
-    trials = make_trials(scenarios, n_trials, dr_settings, args.seed)
-    log = TrialLog(out_dir / "trials.jsonl")
-    finished = load_finished(log.path, settings)
-    todo = [t for t in trials if t.key not in finished]
     console = Console(width=max(Console().width, 140))
-    console.print(
-        f"{len(trials)} trials, {len(trials) - len(todo)} already in {log.path}, "
-        f"{len(todo)} to run on {args.workers} workers"
+    run = trials.run_resumable(
+        make_trials(options.scenarios, n_trials, options.dr_settings, args.seed),
+        settings,
+        options.out_dir,
+        args.workers,
+        run_trial,
+        console,
     )
-    started = time.time()
-    with Progress(console=console, transient=True) as progress:
-        new = run_all(todo, settings, args.workers, log, progress)
-    by_key = finished | {r["key"]: r for r in new}
-    records = [by_key[t.key] for t in trials]
-    summary = summarize(records)
+    summary = summarize(run.records)
     result = {
-        "benchmark": "skills",
-        "hanoi_tamp": __version__,
-        "mujoco": mujoco.__version__,
-        "python": platform.python_version(),
-        "machine": platform.machine(),
-        "cpus": os.cpu_count(),
-        "git": git_state(),
-        "command": "python -m benchmarks.skill_bench " + " ".join(argv or sys.argv[1:]),
+        **trials.provenance("skills", "benchmarks.skill_bench", argv, git=True),
         "settings": asdict(settings)
         | {
             "trials": n_trials,
             "dr": args.dr,
-            "scenarios": scenarios,
+            "scenarios": options.scenarios,
             "workers": args.workers,
             "seeds": f"{args.seed}..{args.seed + n_trials - 1} (trial i: seed {args.seed} + i)",
         },
@@ -979,19 +855,10 @@ def main(argv: list[str] | None = None) -> int:
             "collision": "any contact between a robot geom (or the held box) and another "
             "box's geom after a skill tick",
         },
-        "wall_seconds": time.time() - started,
-        "trials_run": len(new),
-        "trials_reused": len(trials) - len(todo),
-        "errors": [{"key": r["key"], "error": r["error"]} for r in records if r.get("error")],
+        **run.report(),
         "summary": summary,
     }
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1) + "\n")
-    for t in tables(summary):
-        console.print(t)
-    if result["errors"]:
-        console.print(f"{len(result['errors'])} trials raised; first: {result['errors'][0]}")
-    console.print(f"results: {out}  (trials: {log.path})")
+    trials.write_result(options.out, result, console, tables(summary), run.log)
     return 0
 
 

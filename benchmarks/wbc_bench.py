@@ -58,26 +58,21 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
-import multiprocessing
 import os
-import platform
 import statistics
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 from rich.console import Console
-from rich.progress import Progress
 from rich.table import Table
 
-from hanoi_tamp import __version__
+from benchmarks import trials
+from benchmarks.trials import rate
 from hanoi_tamp.errors import HanoiTampError
 from wbc.program import (
     SQUAT_HEIGHT,
@@ -95,7 +90,6 @@ from wbc.program import (
 if TYPE_CHECKING:
     import mujoco  # imported where used: hanoi_tamp must set MUJOCO_GL before mujoco loads
 
-RESULTS = Path(__file__).resolve().parent / "results"
 SCENARIOS = ("push", "velocity", "carry", "squat", "rtf")
 
 PUSH_MAGNITUDES = (10.0, 15.0, 20.0, 30.0)  # N·s, standing
@@ -176,15 +170,11 @@ class Settings:
 
 
 @dataclass(frozen=True)
-class Trial:
+class Trial(trials.Seeded):
     scenario: str
     case: str
     dr: bool
     seed: int
-
-    @property
-    def setting(self) -> str:
-        return "dr" if self.dr else "nominal"
 
     @property
     def key(self) -> str:
@@ -638,89 +628,10 @@ TRIALS: dict[str, Callable[[Trial, Settings], dict]] = {
 
 def run_trial(trial: Trial, settings: Settings) -> dict:
     """One trial as a JSON-ready record; an exception becomes an ``error`` record."""
-    began = time.perf_counter()
-    record: dict = {
-        "key": trial.key,
-        **asdict(trial),
-        "setting": trial.setting,
-        "settings": asdict(settings),
-    }
-    try:
-        record.update(TRIALS[trial.scenario](trial, settings))
-        record["error"] = None
-    except Exception as error:  # a crashing controller is a result, not the end of the run
-        record["error"] = f"{type(error).__name__}: {' '.join(str(error).split())}"
-    record["wall_seconds"] = time.perf_counter() - began
-    return record
-
-
-# --- resumable runs -------------------------------------------------------------------------
-def load_finished(path: Path, settings: Settings) -> dict[str, dict]:
-    """Records already in ``path`` for ``settings``, by trial key (torn lines are skipped)."""
-    if not path.exists():
-        return {}
-    finished = {}
-    wanted = asdict(settings)
-    for line in path.read_text().splitlines():
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            continue  # a line cut short when a run was killed
-        if isinstance(record, dict) and record.get("settings") == wanted and "key" in record:
-            finished[record["key"]] = record
-    return finished
-
-
-class TrialLog:
-    """Appends one JSON line per finished trial, so a killed run loses only running trials."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
-            with path.open("a") as f:
-                f.write("\n")  # end a torn last line so the next record starts clean
-
-    def append(self, record: dict) -> None:
-        with self.path.open("a") as f:
-            f.write(json.dumps(record) + "\n")
-
-
-def run_all(
-    trials: Sequence[Trial], settings: Settings, workers: int, log: TrialLog, progress
-) -> list[dict]:
-    """Run ``trials`` (rtf ones last, one at a time, here); return their records."""
-    records = []
-    serial = [t for t in trials if t.scenario == "rtf"]
-    pooled = [t for t in trials if t.scenario != "rtf"]
-    task = progress.add_task("trials", total=len(trials))
-
-    def done(record: dict) -> None:
-        log.append(record)
-        records.append(record)
-        progress.update(task, advance=1, description=record["key"])
-
-    if workers > 1 and len(pooled) > 1:
-        from benchmarks import wbc_bench  # by module name, so spawned workers can import it
-
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(min(workers, len(pooled)), mp_context=context) as pool:
-            futures = [pool.submit(wbc_bench.run_trial, t, settings) for t in pooled]
-            for future in as_completed(futures):
-                done(future.result())
-    else:
-        for trial in pooled:
-            done(run_trial(trial, settings))
-    for trial in serial:
-        done(run_trial(trial, settings))
-    return records
+    return trials.run_trial(TRIALS[trial.scenario], trial, settings)
 
 
 # --- summaries ----------------------------------------------------------------------------
-def _rate(part: int, whole: int) -> float | None:
-    return part / whole if whole else None
-
-
 def _valid(records: list[dict]) -> list[dict]:
     return [r for r in records if not r.get("error")]
 
@@ -730,7 +641,7 @@ def summarize_push(records: list[dict]) -> dict:
     stand = _valid([r for r in records if r["case"] == "stand"])
     if stand:
         falls = sum(r["fell"] for r in stand)
-        out["stand"] = {"trials": len(stand), "falls": falls, "fall_rate": _rate(falls, len(stand))}
+        out["stand"] = {"trials": len(stand), "falls": falls, "fall_rate": rate(falls, len(stand))}
     for kind in ("stand", "walk"):
         for direction in DIRECTIONS:
             for magnitude in PUSH_MAGNITUDES if kind == "stand" else (WALK_PUSH,):
@@ -744,7 +655,7 @@ def summarize_push(records: list[dict]) -> dict:
                 )[f"{magnitude:g}"] = {
                     "trials": len(rows),
                     "survived": survived,
-                    "survival_rate": _rate(survived, len(rows)),
+                    "survival_rate": rate(survived, len(rows)),
                     "fell_before_push": sum(r["fell_before_push"] for r in rows),
                 }
     return out
@@ -793,7 +704,7 @@ def summarize_carry(records: list[dict]) -> dict:
         "falls": falls,
         "drops": drops,
         "failures": failed,
-        "failure_rate": _rate(failed, len(rows)),
+        "failure_rate": rate(failed, len(rows)),
         "drop_reasons": reasons,
         "mean_distance": float(np.mean([r["distance"] for r in rows])),
         "mean_lift": float(np.mean([r.get("lift", 0.0) for r in rows])),
@@ -809,7 +720,7 @@ def summarize_squat(records: list[dict]) -> dict:
     return {
         "trials": len(rows),
         "falls": falls,
-        "fall_rate": _rate(falls, len(rows)),
+        "fall_rate": rate(falls, len(rows)),
         "reps_done_mean": float(np.mean([r["reps_done"] for r in rows])),
         "bottom_height_mean": float(np.mean(bottoms)) if bottoms else None,
         "bottom_height_worst": max(bottoms) if bottoms else None,
@@ -1027,28 +938,20 @@ def tables(summary: dict) -> list[Table]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import mujoco
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", nargs="+", choices=SCENARIOS, default=list(SCENARIOS))
-    parser.add_argument("--trials", type=int, help="seeds per case and setting (50; --quick 2)")
-    parser.add_argument("--dr", choices=("both", "on", "off"), default="both")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--quick", action="store_true", help="CI-sized: 2 seeds, short runs")
+    trials.add_trial_arguments(
+        parser,
+        SCENARIOS,
+        trials_help="seeds per case and setting (50; --quick 2)",
+        dr_default="both",
+        quick_help="CI-sized: 2 seeds, short runs",
+    )
     parser.add_argument("--robot", default="g1")
-    parser.add_argument("--out", type=Path, help="summary JSON (results/wbc_bench[_quick].json)")
-    parser.add_argument("--out-dir", type=Path, help="where trials.jsonl is kept")
+    trials.add_output_arguments(parser, "wbc_bench")
     parser.add_argument("--controller", default="model-based", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    stem = "wbc_bench_quick" if args.quick else "wbc_bench"
-    out = args.out or RESULTS / f"{stem}.json"
-    out_dir = args.out_dir or RESULTS / stem
-    n_trials = args.trials if args.trials is not None else (2 if args.quick else 50)
-    if n_trials < 1 or args.workers < 1:
-        parser.error("--trials and --workers must be at least 1")
+    options = trials.resolve_options(parser, args, "wbc_bench", SCENARIOS, full_trials=50)
     settings = Settings(controller=args.controller, robot=args.robot, quick=args.quick)
-    dr_settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.dr]
-    scenarios = [s for s in SCENARIOS if s in args.scenarios]
 
     try:  # fail once, in one line, on a controller or robot that cannot run at all
         from wbc.factory import make_controller
@@ -1058,49 +961,37 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
 
-    trials = make_trials(scenarios, n_trials, dr_settings)
-    log = TrialLog(out_dir / "trials.jsonl")
-    finished = load_finished(log.path, settings)
-    todo = [t for t in trials if t.key not in finished]
     console = Console(width=max(Console().width, 120))
-    console.print(
-        f"{len(trials)} trials, {len(trials) - len(todo)} already in {log.path}, "
-        f"{len(todo)} to run on {args.workers} workers"
+    run = trials.run_resumable(
+        make_trials(options.scenarios, options.trials, options.dr_settings),
+        settings,
+        options.out_dir,
+        args.workers,
+        run_trial,
+        console,
+        serial=lambda t: t.scenario == "rtf",  # timed alone, here, after all others
     )
-    started = time.time()
-    with Progress(console=console, transient=True) as progress:
-        new = run_all(todo, settings, args.workers, log, progress)
-    by_key = finished | {r["key"]: r for r in new}
-    records = [by_key[t.key] for t in trials]
-    summary = summarize(records)
+    summary = summarize(run.records)
     result = {
-        "benchmark": "wbc",
-        "hanoi_tamp": __version__,
-        "mujoco": mujoco.__version__,
-        "python": platform.python_version(),
-        "machine": platform.machine(),
-        "cpus": os.cpu_count(),
-        "command": "python -m benchmarks.wbc_bench " + " ".join(argv or sys.argv[1:]),
+        **trials.provenance("wbc", "benchmarks.wbc_bench", argv),
         "settings": asdict(settings)
-        | {"trials": n_trials, "dr": args.dr, "scenarios": scenarios, "workers": args.workers},
+        | {
+            "trials": options.trials,
+            "dr": args.dr,
+            "scenarios": options.scenarios,
+            "workers": args.workers,
+        },
         "timing": asdict(settings.timing),
         "velocity_commands": VELOCITY_COMMANDS,
-        "wall_seconds": time.time() - started,
-        "trials_run": len(new),
-        "trials_reused": len(trials) - len(todo),
-        "errors": [{"key": r["key"], "error": r["error"]} for r in records if r.get("error")],
+        **run.report(),
         "summary": summary,
         "criteria": criteria(summary),
     }
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1) + "\n")
-    for t in tables(summary):
-        console.print(t)
-    for name, check in result["criteria"].items():
-        console.print(f"{name}: {'pass' if check['pass'] else 'FAIL'}  {check}")
-    if result["errors"]:
-        console.print(f"{len(result['errors'])} trials raised; first: {result['errors'][0]}")
-    console.print(f"results: {out}  (trials: {log.path})")
+    notes = [
+        f"{name}: {'pass' if check['pass'] else 'FAIL'}  {check}"
+        for name, check in result["criteria"].items()
+    ]
+    trials.write_result(options.out, result, console, tables(summary), run.log, notes)
     return 0
 
 

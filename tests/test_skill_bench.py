@@ -7,6 +7,7 @@ from dataclasses import asdict
 import pytest
 
 from benchmarks import skill_bench as sb
+from benchmarks import trials
 
 
 def _run(status="success", reason="", truth=True, failed=(), duration=10.0, **extra) -> dict:
@@ -162,21 +163,21 @@ def test_goto_summary_errors_collisions_and_tolerance():
 
 
 def test_resume_skips_finished_trials_and_torn_lines(tmp_path):
-    log = sb.TrialLog(tmp_path / "trials.jsonl")
+    log = trials.TrialLog(tmp_path / "trials.jsonl")
     log.append(_record("goto", 0))
     other = _record("goto", 1) | {"settings": {"robot": "h1", "bench_version": 1}}
     log.append(other)
     with log.path.open("a") as f:
         f.write('{"key": "goto/dr/2", "sett')  # killed mid-line
-    log = sb.TrialLog(log.path)
+    log = trials.TrialLog(log.path)
     log.append(_record("goto", 3))
-    finished = sb.load_finished(log.path, sb.Settings())
+    finished = trials.load_finished(log.path, sb.Settings())
     assert sorted(finished) == ["goto/dr/0", "goto/dr/3"]
 
 
 def test_main_summarizes_a_finished_log_without_running(tmp_path):
     out_dir = tmp_path / "runs"
-    log = sb.TrialLog(out_dir / "trials.jsonl")
+    log = trials.TrialLog(out_dir / "trials.jsonl")
     for seed in range(2):
         goto = _run(position_error_cm=1.0, yaw_error_deg=1.0, tolerance_cm=5.0, tolerance_deg=4.0)
         goto["collision"] = False

@@ -1,0 +1,322 @@
+"""Trial machinery shared by the seeded benchmarks (``wbc_bench``, ``skill_bench``).
+
+A benchmark supplies its trials (frozen dataclasses with ``key`` and
+``setting``), a frozen ``Settings`` dataclass (everything besides the trial
+that changes its result) and a function running one trial.  This module turns
+that into resumable runs: every finished trial is appended as one JSON line to
+``<out-dir>/trials.jsonl``; a restart reuses every record there with the same
+settings and runs only the rest, over a pool of spawned processes with a
+progress bar.  A trial that raises becomes an ``error`` record and the run
+goes on.  The summary JSON starts with a provenance header.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import multiprocessing
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
+
+from hanoi_tamp import __version__
+
+RESULTS = Path(__file__).resolve().parent / "results"
+DR_SETTINGS = {"both": (False, True), "on": (True,), "off": (False,)}
+
+RunTrial = Callable[[Any, Any], dict]
+
+
+# --- command line ---------------------------------------------------------------------
+def add_trial_arguments(
+    parser: argparse.ArgumentParser,
+    scenarios: Sequence[str],
+    *,
+    trials_help: str,
+    dr_default: str,
+    quick_help: str,
+) -> None:
+    """``--scenarios``, ``--trials``, ``--dr``, ``--workers`` and ``--quick``."""
+    parser.add_argument("--scenarios", nargs="+", choices=scenarios, default=list(scenarios))
+    parser.add_argument("--trials", type=int, help=trials_help)
+    parser.add_argument("--dr", choices=tuple(DR_SETTINGS), default=dr_default)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+
+
+def add_output_arguments(parser: argparse.ArgumentParser, name: str) -> None:
+    """``--out`` (the summary JSON) and ``--out-dir`` (where trials.jsonl is kept)."""
+    parser.add_argument("--out", type=Path, help=f"summary JSON (results/{name}[_quick].json)")
+    parser.add_argument("--out-dir", type=Path, help="where trials.jsonl is kept")
+
+
+@dataclass(frozen=True)
+class Options:
+    """The parsed common options, with their defaults filled in."""
+
+    out: Path
+    out_dir: Path
+    trials: int
+    dr_settings: tuple[bool, ...]
+    scenarios: list[str]
+
+
+def resolve_options(
+    parser: argparse.ArgumentParser,
+    args: argparse.Namespace,
+    name: str,
+    scenarios: Sequence[str],
+    full_trials: int,
+) -> Options:
+    """Defaults under ``results/`` (``<name>_quick`` with ``--quick``, 2 trials) and checks."""
+    stem = f"{name}_quick" if args.quick else name
+    n_trials = args.trials if args.trials is not None else (2 if args.quick else full_trials)
+    if n_trials < 1 or args.workers < 1:
+        parser.error("--trials and --workers must be at least 1")
+    return Options(
+        out=args.out or RESULTS / f"{stem}.json",
+        out_dir=args.out_dir or RESULTS / stem,
+        trials=n_trials,
+        dr_settings=DR_SETTINGS[args.dr],
+        scenarios=[s for s in scenarios if s in args.scenarios],
+    )
+
+
+# --- one trial ------------------------------------------------------------------------
+class Seeded:
+    """Base of a benchmark's frozen ``Trial`` dataclass: its ``dr`` flag names its setting."""
+
+    dr: bool  # declared by the dataclass
+
+    @property
+    def setting(self) -> str:
+        return "dr" if self.dr else "nominal"
+
+
+def run_trial(run: RunTrial, trial, settings) -> dict:
+    """``run(trial, settings)`` as a JSON-ready record; an exception becomes an ``error``."""
+    began = time.perf_counter()
+    record: dict = {
+        "key": trial.key,
+        **asdict(trial),
+        "setting": trial.setting,
+        "settings": asdict(settings),
+    }
+    try:
+        record.update(run(trial, settings))
+        record["error"] = None
+    except Exception as error:  # a crashing trial is a result, not the end of the run
+        record["error"] = f"{type(error).__name__}: {' '.join(str(error).split())}"
+    record["wall_seconds"] = time.perf_counter() - began
+    return record
+
+
+# --- resumable runs -------------------------------------------------------------------
+def load_finished(path: Path, settings) -> dict[str, dict]:
+    """Records already in ``path`` for ``settings``, by trial key (torn lines are skipped)."""
+    if not path.exists():
+        return {}
+    finished = {}
+    wanted = asdict(settings)
+    for line in path.read_text().splitlines():
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a line cut short when a run was killed
+        if isinstance(record, dict) and record.get("settings") == wanted and "key" in record:
+            finished[record["key"]] = record
+    return finished
+
+
+class TrialLog:
+    """Appends one JSON line per finished trial, so a killed run loses only running trials."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
+            with path.open("a") as f:
+                f.write("\n")  # end a torn last line so the next record starts clean
+
+    def append(self, record: dict) -> None:
+        with self.path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+
+
+def importable(function: Callable) -> Callable:
+    """``function`` from its module imported by name, so spawned workers can import it.
+
+    Under ``python -m benchmarks.x`` the script's functions live in ``__main__``.
+    """
+    if function.__module__ != "__main__":
+        return function
+    spec = getattr(sys.modules["__main__"], "__spec__", None)
+    if spec is None:
+        return function
+    return getattr(importlib.import_module(spec.name), function.__qualname__)
+
+
+def run_all(
+    trials: Sequence,
+    settings,
+    workers: int,
+    log: TrialLog,
+    progress,
+    run_one: Callable[[Any, Any], dict],
+    serial: Sequence = (),
+) -> list[dict]:
+    """Run ``trials`` on ``workers`` processes, then ``serial`` here one at a time.
+
+    ``run_one(trial, settings)`` returns a trial's record; each is logged as it
+    finishes.  Returns the records in the order they finished.
+    """
+    records = []
+    task = progress.add_task("trials", total=len(trials) + len(serial))
+
+    def done(record: dict) -> None:
+        log.append(record)
+        records.append(record)
+        progress.update(task, advance=1, description=record["key"])
+
+    if workers > 1 and len(trials) > 1:
+        worker = importable(run_one)
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(workers, len(trials)), mp_context=context) as pool:
+            futures = [pool.submit(worker, t, settings) for t in trials]
+            for future in as_completed(futures):
+                done(future.result())
+    else:
+        for trial in trials:
+            done(run_one(trial, settings))
+    for trial in serial:
+        done(run_one(trial, settings))
+    return records
+
+
+@dataclass
+class Outcome:
+    """A resumed run: a record per trial asked for (in order), and what was run or reused."""
+
+    records: list[dict]
+    run: int
+    reused: int
+    started: float  # time.time() when the run began
+    log: Path
+
+    def report(self) -> dict:
+        """The summary JSON's run fields: wall time, trials run and reused, errors."""
+        return {
+            "wall_seconds": time.time() - self.started,
+            "trials_run": self.run,
+            "trials_reused": self.reused,
+            "errors": [
+                {"key": r["key"], "error": r["error"]} for r in self.records if r.get("error")
+            ],
+        }
+
+
+def run_resumable(
+    trials: Sequence,
+    settings,
+    out_dir: Path,
+    workers: int,
+    run_one: Callable[[Any, Any], dict],
+    console: Console,
+    serial: Callable[[Any], bool] | None = None,
+) -> Outcome:
+    """Run the ``trials`` not yet in ``<out_dir>/trials.jsonl`` with a progress bar.
+
+    Trials for which ``serial`` is true run last, one at a time, in this process.
+    """
+    log = TrialLog(out_dir / "trials.jsonl")
+    finished = load_finished(log.path, settings)
+    todo = [t for t in trials if t.key not in finished]
+    console.print(
+        f"{len(trials)} trials, {len(trials) - len(todo)} already in {log.path}, "
+        f"{len(todo)} to run on {workers} workers"
+    )
+    alone = [t for t in todo if serial is not None and serial(t)]
+    pooled = [t for t in todo if not (serial is not None and serial(t))]
+    started = time.time()
+    with Progress(console=console, transient=True) as progress:
+        new = run_all(pooled, settings, workers, log, progress, run_one, alone)
+    by_key = finished | {r["key"]: r for r in new}
+    return Outcome(
+        [by_key[t.key] for t in trials], len(new), len(trials) - len(todo), started, log.path
+    )
+
+
+# --- the summary JSON -----------------------------------------------------------------
+def git_state() -> dict:
+    """The commit the benchmark ran at and the files that differed from it (best effort)."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.splitlines()
+    except (OSError, subprocess.CalledProcessError):
+        return {"commit": None, "modified": None}
+    return {"commit": commit, "modified": [line[3:] for line in dirty]}
+
+
+def provenance(benchmark: str, module: str, argv: list[str] | None, git: bool = False) -> dict:
+    """The header: versions, machine, (git state,) and the command line."""
+    import mujoco
+
+    header = {
+        "benchmark": benchmark,
+        "hanoi_tamp": __version__,
+        "mujoco": mujoco.__version__,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+    }
+    if git:
+        header["git"] = git_state()
+    header["command"] = f"python -m {module} " + " ".join(argv or sys.argv[1:])
+    return header
+
+
+def write_result(
+    out: Path,
+    result: dict,
+    console: Console,
+    tables: Sequence[Table],
+    log: Path,
+    notes: Sequence[str] = (),
+) -> None:
+    """Write the summary JSON, then print the tables, ``notes``, errors and where it went."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1) + "\n")
+    for t in tables:
+        console.print(t)
+    for note in notes:
+        console.print(note)
+    if result["errors"]:
+        console.print(f"{len(result['errors'])} trials raised; first: {result['errors'][0]}")
+    console.print(f"results: {out}  (trials: {log})")
+
+
+def rate(part: int, whole: int) -> float | None:
+    """``part / whole``, None for nothing."""
+    return part / whole if whole else None
