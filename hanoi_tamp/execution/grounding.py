@@ -162,10 +162,9 @@ def ground(
 def physics_skills() -> SkillSet:
     """The skill library's GoTo, GoToWithBox, Pickup and Place (imported only when asked for)."""
     try:
-        from skills.place import Place, PlaceParams
-
         from skills.goto import GoTo, GoToParams, GoToWithBox, GoToWithBoxParams
         from skills.pickup import Pickup, PickupParams
+        from skills.place import Place, PlaceParams
     except ImportError as error:
         raise SkillsUnavailableError(
             f"the physical skills are not available ({error}); "
