@@ -38,7 +38,9 @@ class PickupConfig:
     lateral_slack: float = 0.08  # m of sideways box offset the hands make up
     forward_slack: float = 0.06  # m closer than the standoff distance the hands make up
     reach_margin: float = 0.02  # m short of the hands' reach the box must be at the start
-    perception_wait: float = 3.0  # s to wait for a fresh detection of the box
+    perception_wait: float = 4.0  # s to wait for a fresh detection of the box
+    look_down_after: float = 1.0  # s without a fresh detection before looking down
+    look_down_pitch: float = 0.4  # rad of torso pitch to look down
     fresh: float = 0.5  # s; a detection older than this is not fresh
     lower_time: float = 3.0  # s to lower and bring the open hands beside the box
     reach_time: float = 1.5  # s to bring the open hands level with the box's centre
@@ -111,7 +113,11 @@ class Pickup(ManipulationSkill):
             if self._in_phase(obs) > cfg.perception_wait:
                 seen = "never seen" if box is None else f"last seen {box.age:.1f} s ago"
                 self.fail(f"box {self.box} not perceived ({seen})")
-            return Directive(stand=True)
+                return Directive(stand=True)
+            # Low boxes are below the head camera's view from the standoff: after a
+            # moment, pitch the torso (the camera is on it) to look down.
+            look_down = self._in_phase(obs) > cfg.look_down_after
+            return Directive(stand=True, base_pitch=cfg.look_down_pitch if look_down else None)
         grasp = box_grasp(obs, self.box)
         if abs(grasp.yaw) > cfg.max_yaw and self.approach is None:
             # Turned (knocked, or a stack at an angle): step round to face it square-on.
