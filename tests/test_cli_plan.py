@@ -3,24 +3,8 @@
 import json
 
 import pytest
-from typer.testing import CliRunner
 
-from hanoi_tamp.cli.main import app
-from tests.conftest import DOMAINS
-
-runner = CliRunner()
-DOMAIN = str(DOMAINS / "box_rearrangement.pddl")
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
-
-
-def one_error_line(result):
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("error: ")
-    return lines[0]
+from tests.conftest import DOMAIN, DOMAINS, invoke, one_error_line
 
 
 def test_plan_hanoi_prints_plan_and_summary(tmp_path):

@@ -2,16 +2,8 @@
 
 import json
 
-from typer.testing import CliRunner
-
-from hanoi_tamp.cli.main import app
 from hanoi_tamp.world.instance import HanoiInstance
-
-runner = CliRunner()
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
+from tests.conftest import invoke
 
 
 def test_instance_sample_is_reproducible(tmp_path):
