@@ -189,11 +189,13 @@ def base_instance(trial: Trial, settings: Settings, n_boxes: int = 3):
     )
 
 
-def turned_standoff(tower, box_size, yaw_offset: float) -> tuple[float, float, float]:
+def turned_standoff(
+    tower, box_size, yaw_offset: float, floor: bool = False
+) -> tuple[float, float, float]:
     """The tower's standoff from the origin's side, turned by ``yaw_offset`` about the tower."""
     from skills.standoff import standoff_pose
 
-    x, y, yaw = standoff_pose((tower.x, tower.y), tower.yaw, box_size, (0.0, 0.0))
+    x, y, yaw = standoff_pose((tower.x, tower.y), tower.yaw, box_size, (0.0, 0.0), floor=floor)
     distance = math.hypot(tower.x - x, tower.y - y)
     yaw += yaw_offset
     return (tower.x - distance * math.cos(yaw), tower.y - distance * math.sin(yaw), yaw)
@@ -460,7 +462,7 @@ def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
         update={"size": draw.size, "mass": draw.mass, "friction": draw.friction}
     )
     tower = sampled.tower(sampled.start_tower)
-    start = turned_standoff(tower, draw.size, draw.yaw_offset)
+    start = turned_standoff(tower, draw.size, draw.yaw_offset, floor=draw.support == 0.0)
     instance = HanoiInstance.model_validate(
         sampled.model_dump()
         | {"boxes": [box.model_dump()], "start_platform": draw.support, "robot_start": start}

@@ -17,7 +17,7 @@ class BodyGeometry:
     """pelvis height when standing."""
     min_height: float = 0.515
     """lowest pelvis height the controller accepts."""
-    max_pitch: float = 0.6
+    max_pitch: float = 1.7
     """rad, largest torso pitch the controller accepts."""
     toe_reach: float = 0.13
     """how far the toes reach ahead of the pelvis."""
@@ -33,6 +33,19 @@ class BodyGeometry:
     """preferred hand height above the pelvis when holding a box (chest level)."""
     hand_low: float = -0.14
     """lowest hand height relative to the pelvis the arms reach in a pitched squat."""
+    hinge_height: float = 0.53
+    """pelvis height asked for when hinging at the hips to reach a box on the floor."""
+    hinge_pitch: float = 1.6
+    """rad of torso pitch in the deepest hip hinge (the pelvis takes what the waist cannot)."""
+    hinge_hand_low: float = -0.36
+    """hand height relative to the pelvis in the deepest hinge (measured on the G1: hands at
+    0.178 m above the floor with the pelvis at 0.538 m, 0.55 m ahead of it; hinging deeper,
+    1.7 rad, tipped it forward)."""
+    hinge_reach: float = 0.58
+    """how far the hands reach ahead of the pelvis in the deepest hinge (the pelvis moves
+    ~0.13 m back behind the feet)."""
+    hinge_shift: float = 0.13
+    """how far the pelvis moves back behind the feet in the deepest hinge."""
     hand_forward: tuple[float, float] = (0.28, 0.40)
     """range of pelvis-to-box distances the skills stand at (see :mod:`skills.standoff`)."""
     hand_reach: float = 0.50

@@ -24,6 +24,9 @@ class GripConfig:
     squeeze: float = 0.07
     """hands commanded this far inside the box's faces (measured: 3 kg holds through turns)."""
     open_margin: float = 0.06
+    # in a hip hinge the arms hang from shoulders above the box: wider, so that the
+    # elbows and wrists clear its top edges on the way down
+    hinge_open_margin: float = 0.11
     """hands this far outside the faces while reaching around a box."""
     palm_offset: float = 0.023
     """hand point behind the palm surface."""
@@ -40,6 +43,11 @@ def squeeze_hands(width: float, forward: float, height: float, inset: float) -> 
     """Hand targets ``inset`` inside (> 0) or outside (< 0) faces ``width`` apart."""
     side = width / 2 - inset
     return {"left": (forward, side, height), "right": (forward, -side, height)}
+
+
+def open_margin(grip: GripConfig, hinged: bool) -> float:
+    """How far outside the box's faces the open hands go."""
+    return grip.hinge_open_margin if hinged else grip.open_margin
 
 
 def hold_hands(width: float, grip: GripConfig) -> dict:

@@ -69,6 +69,21 @@ class ManipulationSkill(Skill):
         """Stand at ``posture``, hands at ``hands`` (height-servoed unless ``servo`` is off)."""
         if servo:
             hands = self.servo.command(obs, hands)
-        return Directive(
-            stand=True, base_height=posture.base_height, base_pitch=posture.base_pitch, hands=hands
-        )
+        height = posture.base_height
+        if posture.hinged and self.phase == "lower":
+            # Lower the pelvis no faster than the hips bend: lowering it first is a squat,
+            # and its knees push a box on the floor away (bending first tips it backwards).
+            share = min(1.0, self._in_phase(obs) / (BEND_LEAD * bend_time(posture)))
+            height = self.body.nominal_height + share * (height - self.body.nominal_height)
+        return Directive(stand=True, base_height=height, base_pitch=posture.base_pitch, hands=hands)
+
+
+BEND_RATE = 0.6  # rad/s the controller pitches the torso at (WBCConfig.pitch_rate)
+# the pelvis is down when the hips have bent this share of the way; measured on 6 floor
+# pickups: 1.0 (in step) fell twice, 0.5 fell none (lowering it at once pushed the box away)
+BEND_LEAD = 0.5
+
+
+def bend_time(posture: Posture) -> float:
+    """Seconds the controller takes to pitch the torso into ``posture``."""
+    return posture.base_pitch / BEND_RATE

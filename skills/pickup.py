@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 from skills.base import Observation
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import GoTo, GoToConfig, GoToParams
-from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands
+from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands, open_margin
 from skills.manipulation import ManipulationSkill
 from skills.reach import (
     BoxGrasp,
@@ -35,6 +35,10 @@ class PickupConfig:
     """Timings (s), tolerances (m, rad) of Pickup; defaults for the G1."""
 
     max_yaw: float = math.radians(18.0)  # box yaw from square-on the hands accept
+    # a floor box turned more than this is faced square-on first: in the hip hinge the
+    # hands come down steeply and the near corner of a turned box is under one of them
+    max_yaw_floor: float = math.radians(7.0)
+    width_slack: float = 0.015  # m of perception noise on a box as wide as the hands take
     lateral_slack: float = 0.08  # m of sideways box offset the hands make up
     forward_slack: float = 0.06  # m closer than the standoff distance the hands make up
     reach_margin: float = 0.02  # m short of the hands' reach the box must be at the start
@@ -129,23 +133,27 @@ class Pickup(ManipulationSkill):
                 f"the hands take up to ±{math.degrees(cfg.max_yaw):.0f}°"
             )
             return Directive(stand=True)
-        if not self.body.min_box_width <= grasp.width <= self.body.max_box_width:
+        low, high = self.body.min_box_width, self.body.max_box_width
+        if not low - cfg.width_slack <= grasp.width <= high + cfg.width_slack:
             self.fail(
                 f"box {self.box} is {grasp.width * 100:.0f} cm wide; the hands take "
                 f"{self.body.min_box_width * 100:.0f}-{self.body.max_box_width * 100:.0f} cm"
             )
             return Directive(stand=True)
         try:
-            self.posture = posture_for(float(grasp.centre[2]), self.body)
+            self.posture = posture_for(float(grasp.centre[2]), self.body, grasp.height)
         except ReachError as error:
             self.fail(f"target unreachable: {error}")
             return Directive(stand=True)
         self.grasp = grasp
-        distance = standoff_distance(grasp.depth, self.body)
+        distance = standoff_distance(grasp.depth, self.body, floor=self.posture.hinged)
+        if self.posture.hinged and abs(grasp.yaw) > cfg.max_yaw_floor and self.approach is None:
+            self._start_approach(obs, grasp, distance)
+            return Directive(stand=True)
         # The stack below may hold the robot further back than this box's own standoff:
         # anything up to what the hands reach (less the pelvis's drift back) will do.
         too_close = grasp.centre[0] < distance - cfg.forward_slack
-        too_far = grasp.centre[0] > self.body.hand_reach - cfg.reach_margin
+        too_far = grasp.centre[0] > self.posture.reach_from_standing() - cfg.reach_margin
         if abs(grasp.centre[1]) > cfg.lateral_slack or too_close or too_far:
             self._start_approach(obs, grasp, distance)
             return Directive(stand=True)
@@ -172,14 +180,15 @@ class Pickup(ManipulationSkill):
         cfg, posture, grasp = self.config, self.posture, self.grasp
         # Hands open beside the near half of the box first, so they never come down on it.
         near = grasp.centre[0] - grasp.depth / 4
-        hands = hand_targets(grasp, posture, self.grip, -self.grip.open_margin, forward=near)
+        margin = open_margin(self.grip, posture.hinged)
+        hands = hand_targets(grasp, posture, self.grip, -margin, forward=near)
         if self._in_phase(obs) > cfg.lower_time:
             self._enter("reach", obs)
         return self._posture(obs, posture, hands)
 
     def _phase_reach(self, obs: Observation) -> Directive:
         cfg, posture, grasp = self.config, self.posture, self.grasp
-        hands = hand_targets(grasp, posture, self.grip, -self.grip.open_margin)
+        hands = hand_targets(grasp, posture, self.grip, -open_margin(self.grip, posture.hinged))
         if self._in_phase(obs) > cfg.reach_time:
             self._enter("squeeze", obs)
         return self._posture(obs, posture, hands)

@@ -18,7 +18,7 @@ import numpy as np
 from skills.base import Observation, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
-from skills.grip import GripConfig, hold_hands, squeeze_hands
+from skills.grip import GripConfig, hold_hands, open_margin, squeeze_hands
 from skills.manipulation import ManipulationSkill
 from skills.reach import ReachError, posture_for
 from skills.standoff import standoff_distance
@@ -111,7 +111,8 @@ class Place(ManipulationSkill):
 
     def _hands(self, centre: np.ndarray, yaw: float, hand_z: float, inset: float) -> dict:
         """Hands on the box's side faces around ``centre`` (base frame), turned by ``yaw``."""
-        x = min(float(centre[0]), self.body.hand_reach)
+        reach = self.body.hand_reach if self.posture is None else self.posture.reach
+        x = min(float(centre[0]), reach)
         base = squeeze_hands(self.width, 0.0, hand_z, inset)
         c, s = math.cos(yaw), math.sin(yaw)
         return {
@@ -134,14 +135,15 @@ class Place(ManipulationSkill):
             self.support = params.support_height or 0.0
         centre_height = self.support + self.size[2] / 2 + cfg.release_gap
         try:
-            self.posture = posture_for(centre_height, self.body)
+            self.posture = posture_for(centre_height, self.body, float(self.size[2]))
         except ReachError as error:
             self.fail(f"target unreachable: {error}")
             return self.hold_directive(obs)
         centre, _ = self._target_in_base(obs)
-        distance = standoff_distance(float(self.size[0]), self.body)
+        floor = self.posture.hinged
+        distance = standoff_distance(float(self.size[0]), self.body, floor=floor)
         too_close = centre[0] < distance - cfg.forward_slack
-        too_far = centre[0] > self.body.hand_reach - cfg.reach_margin
+        too_far = centre[0] > self.posture.reach_from_standing() - cfg.reach_margin
         if abs(centre[1]) > cfg.lateral_slack or too_close or too_far:
             if self.approach is not None:
                 self.fail("target still out of the hands' range after an approach")
@@ -188,7 +190,8 @@ class Place(ManipulationSkill):
         cfg = self.config
         centre, yaw, hand_z = self.release_at
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.release_time))
-        inset = self.grip.squeeze + alpha * (-self.grip.open_margin - self.grip.squeeze)
+        margin = open_margin(self.grip, self.posture.hinged)
+        inset = self.grip.squeeze + alpha * (-margin - self.grip.squeeze)
         if self._in_phase(obs) > cfg.release_time:
             self._enter("withdraw", obs)
         # No height servo once the hands let go: its offset was for holding the box up.
@@ -202,7 +205,7 @@ class Place(ManipulationSkill):
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.withdraw_time))
         # Straight back, level: the open hands slide off the box's sides without lifting it.
         back = replace_x(centre, float(centre[0]) - 0.20 * alpha)
-        hands = self._hands(back, yaw, hand_z, -self.grip.open_margin)
+        hands = self._hands(back, yaw, hand_z, -open_margin(self.grip, self.posture.hinged))
         if self._in_phase(obs) > cfg.withdraw_time:
             self._enter("rise", obs)
         return self._posture(obs, self.posture, hands, servo=False)

@@ -3,7 +3,9 @@
 Shared by Pickup (a perceived box) and Place (the held box over its target).
 The pelvis is lowered so the hands meet the box at chest level; when the pelvis
 cannot go lower, the hands go below it and the torso pitches forward (arms
-reach further down and forward that way).
+reach further down and forward that way). Lower still (a box on the floor),
+the robot hinges at the hips: the pelvis pitches forward and moves back over
+the heels while the hands go down to a hand's height above the floor.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from skills.base import Observation, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
 from skills.grip import GripConfig, squeeze_hands
 
+GRIP_TOP_MARGIN = 0.07  # m; hands gripping higher than the centre stay this far below the top
+
 
 class ReachError(ValueError):
     """The box is where the hands cannot get to; the message says why and what would be."""
@@ -24,26 +28,44 @@ class ReachError(ValueError):
 
 @dataclass(frozen=True)
 class Posture:
-    """Pelvis height (m), torso pitch (rad) and the hands' height above the pelvis (m)."""
+    """Pelvis height (m), torso pitch (rad), the hands' height above the pelvis (m) and how
+    far ahead of the pelvis they reach in it (m)."""
 
     base_height: float
     base_pitch: float
     hand_z: float
+    reach: float = G1_BODY.hand_reach
+    shift: float = 0.0
+    """how far the pelvis moves back over the feet on the way into the posture (m)."""
+
+    @property
+    def hinged(self) -> bool:
+        """Reached with a hip hinge (a box on the floor)."""
+        return self.shift > 0.0
+
+    def reach_from_standing(self) -> float:
+        """How far ahead of the standing pelvis the hands reach in this posture."""
+        return self.reach - self.shift
 
 
-def posture_for(centre_height: float, body: BodyGeometry = G1_BODY) -> Posture:
+def posture_for(
+    centre_height: float, body: BodyGeometry = G1_BODY, box_height: float = 0.0
+) -> Posture:
     """The posture that puts the hands at ``centre_height`` above the floor.
 
-    Raises :class:`ReachError` below the lowest reach.
+    Below the lowest reach, the hands grip the side faces higher, up to
+    :data:`GRIP_TOP_MARGIN` below the top of a box ``box_height`` tall.
+    Raises :class:`ReachError` when even that is out of reach.
     """
+    lowest = body.hinge_height + body.hinge_hand_low
+    top = centre_height + box_height / 2 - GRIP_TOP_MARGIN
+    if centre_height < lowest <= top:
+        centre_height = lowest
+    squat_low = body.min_height + body.hand_low
+    if centre_height < squat_low:
+        return _hinge_posture(centre_height, body)
     height = min(max(centre_height - body.hand_height, body.min_height), body.nominal_height)
     hand_z = centre_height - height
-    if hand_z < body.hand_low - 1e-9:
-        lowest = body.min_height + body.hand_low
-        raise ReachError(
-            f"box centre {centre_height:.2f} m above the floor is below the hands' reach "
-            f"(lowest {lowest:.2f} m)"
-        )
     # A forward pitch carries the shoulders, and so the hands, forward: measured on the
     # G1, 0.3 rad reaches 0.49 m ahead of the pelvis at chest height against 0.46 m
     # upright, which is what the ~10 cm the pelvis moves back while reaching costs.
@@ -51,7 +73,23 @@ def posture_for(centre_height: float, body: BodyGeometry = G1_BODY) -> Posture:
     below = max(0.0, body.hand_height - hand_z)
     span = body.hand_height - body.hand_low
     pitch = body.reach_pitch + (body.max_reach_pitch - body.reach_pitch) * min(below / span, 1.0)
-    return Posture(height, pitch, hand_z)
+    return Posture(height, pitch, hand_z, body.hand_reach)
+
+
+def _hinge_posture(centre_height: float, body: BodyGeometry) -> Posture:
+    """Between the pitched squat's lowest reach and the deepest hip hinge, linearly."""
+    squat_low = body.min_height + body.hand_low
+    hinge_low = body.hinge_height + body.hinge_hand_low
+    if centre_height < hinge_low - 1e-9:
+        raise ReachError(
+            f"box centre {centre_height:.2f} m above the floor is below the hands' reach "
+            f"(lowest {hinge_low:.2f} m)"
+        )
+    t = (squat_low - centre_height) / (squat_low - hinge_low)
+    height = body.min_height + t * (body.hinge_height - body.min_height)
+    pitch = body.max_reach_pitch + t * (body.hinge_pitch - body.max_reach_pitch)
+    reach = body.hand_reach + t * (body.hinge_reach - body.hand_reach)
+    return Posture(height, pitch, centre_height - height, reach, t * body.hinge_shift)
 
 
 @dataclass(frozen=True)
@@ -82,16 +120,20 @@ def hand_targets(
     grip: GripConfig,
     inset: float,
     forward: float | None = None,
-    reach: float = G1_BODY.hand_reach,
 ) -> dict:
-    """Hands on the box's side faces (``inset`` > 0 squeezes), rotated with the box's yaw."""
-    x = min(grasp.centre[0] if forward is None else forward, reach)
-    base = squeeze_hands(grasp.width, 0.0, posture.hand_z, inset)
+    """Hands on the box's side faces (``inset`` > 0 squeezes), rotated with the box's yaw.
+
+    ``forward`` (base frame x) moves them along the faces, towards the near face if it is
+    short of the centre.
+    """
+    along = 0.0 if forward is None else forward - grasp.centre[0]
+    base = squeeze_hands(grasp.width, along, posture.hand_z, inset)
     c, s = math.cos(grasp.yaw), math.sin(grasp.yaw)
     hands = {}
-    for side, (_, y, z) in base.items():
+    for side, (a, y, z) in base.items():
         # Rotate the hand offsets about the box centre so both palms meet their faces.
-        hands[side] = (float(x - s * y), float(grasp.centre[1] + c * y), float(z))
+        x = min(grasp.centre[0] + c * a - s * y, posture.reach)
+        hands[side] = (float(x), float(grasp.centre[1] + s * a + c * y), float(z))
     return hands
 
 

@@ -3,7 +3,9 @@
 The robot faces one of the four side faces of the stack (the one whose
 normal points closest to the robot), its pelvis ``standoff_distance`` from the
 stack's centre: the toes stay ``TOE_CLEARANCE`` short of the widest box, and
-the hands reach the box's centre line from there.
+the hands reach the box's centre line from there.  A box on the floor is
+reached with a hip hinge that moves the pelvis back behind the feet, so
+there the toes come closer (``FLOOR_TOE_CLEARANCE``).
 """
 
 from __future__ import annotations
@@ -16,13 +18,16 @@ from skills.body import G1_BODY, BodyGeometry
 TOE_CLEARANCE = (
     0.08  # m between the toes and the stack's nearest face (fine steps overshoot a few cm)
 )
+FLOOR_TOE_CLEARANCE = 0.05  # m, for a floor box (the hinge leaves the knees behind the toes)
 APPROACH_RUN = 0.45  # m of straight walk onto the standoff, facing the stack
 
 
-def standoff_distance(box_depth: float, body: BodyGeometry = G1_BODY) -> float:
-    """Pelvis-to-stack-centre distance for a stack whose widest box is ``box_depth`` deep."""
+def standoff_distance(box_depth: float, body: BodyGeometry = G1_BODY, floor: bool = False) -> float:
+    """Pelvis-to-stack-centre distance for a stack whose widest box is ``box_depth`` deep;
+    ``floor``: the hands work at the floor (the stack is one box or none)."""
     low, high = body.hand_forward
-    return min(max(box_depth / 2 + body.toe_reach + TOE_CLEARANCE, low), high)
+    clearance = FLOOR_TOE_CLEARANCE if floor else TOE_CLEARANCE
+    return min(max(box_depth / 2 + body.toe_reach + clearance, low), high)
 
 
 def approach_yaw(
@@ -40,12 +45,14 @@ def standoff_pose(
     box_size: float | tuple[float, float, float],
     robot_xy: tuple[float, float],
     body: BodyGeometry = G1_BODY,
+    floor: bool = False,
 ) -> tuple[float, float, float]:
     """Where to stand (x, y, yaw) to pick from or place on the stack at ``tower_xy``.
 
     ``box_size`` is the widest box of the stack (its depth towards the robot is
     what matters; a scalar means a cube), ``tower_yaw`` the stack's (or box's)
-    yaw, ``robot_xy`` where the robot is now (it approaches from that side).
+    yaw, ``robot_xy`` where the robot is now (it approaches from that side);
+    ``floor``: the box to pick or place is on the floor.
 
     Example::
 
@@ -54,7 +61,7 @@ def standoff_pose(
     """
     yaw = approach_yaw(tower_xy, tower_yaw, robot_xy)
     depth = box_size if isinstance(box_size, int | float) else max(box_size[0], box_size[1])
-    distance = standoff_distance(float(depth), body)
+    distance = standoff_distance(float(depth), body, floor)
     return (
         tower_xy[0] - distance * math.cos(yaw),
         tower_xy[1] - distance * math.sin(yaw),

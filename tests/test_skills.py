@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from skills.base import BoxObservation, Observation, Obstacle, SkillStatus
+from skills.body import G1_BODY
 from skills.goto import GoTo, GoToConfig, GoToParams
 from skills.grip import GripConfig, LossDetector
 from skills.pickup import Pickup, PickupParams
@@ -85,12 +86,26 @@ def test_wider_stacks_stand_further_off():
 
 
 # --- reach ----------------------------------------------------------------------------
-def test_posture_lowers_for_low_boxes_and_refuses_the_floor():
+def test_posture_lowers_for_low_boxes_and_hinges_for_the_floor():
     high, low = posture_for(0.78), posture_for(0.45)
     assert low.base_height < high.base_height
     assert low.base_pitch > high.base_pitch
+    assert not low.hinged
+    floor = posture_for(0.17)
+    assert floor.hinged and floor.base_pitch > low.base_pitch
+    assert floor.base_height + floor.hand_z == pytest.approx(0.17)
+    assert floor.reach_from_standing() < floor.reach  # the pelvis moves back
+
+
+def test_posture_grips_a_floor_box_above_its_centre_or_refuses_it():
+    lowest = G1_BODY.hinge_height + G1_BODY.hinge_hand_low
+    # A 0.26 m box on the floor: its centre is below the hands, its upper faces are not.
+    posture = posture_for(0.13, box_height=0.26)
+    assert posture.base_height + posture.hand_z == pytest.approx(lowest)
     with pytest.raises(ReachError, match="below the hands' reach"):
-        posture_for(0.15)
+        posture_for(0.13)  # no box height: nothing to grip higher
+    with pytest.raises(ReachError, match="below the hands' reach"):
+        posture_for(0.06, box_height=0.12)
 
 
 def test_grasp_takes_the_faces_square_to_the_heading():
@@ -139,7 +154,7 @@ def test_pickup_waits_for_an_unseen_box_then_fails():
 
 
 def test_pickup_refuses_a_box_out_of_reach():
-    box = BoxObservation("b1", np.array([0.36, 0.0, 0.15]), 0.0, np.full(3, 0.28))
+    box = BoxObservation("b1", np.array([0.36, 0.0, 0.07]), 0.0, np.array([0.28, 0.28, 0.14]))
     pickup = Pickup()
     obs = _obs(boxes={"b1": box})
     pickup.start(obs, PickupParams("b1"))
@@ -164,10 +179,17 @@ def test_pickup_steps_round_a_turned_box_then_takes_it_square_on():
     assert abs(robot.pose[2] - 0.5) < math.radians(5)
 
 
-def test_place_on_the_floor_is_reported_unreachable():
+def test_place_on_the_floor_hinges_and_too_flat_a_box_is_unreachable():
     place = Place()
     held = BoxObservation("b1", np.array([0.4, 0.0, 0.85]), 0.0, np.full(3, 0.28))
     obs = _obs(boxes={"b1": held})
     place.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
     place.step(obs)
-    assert place.status.status is SkillStatus.FAILURE and "unreachable" in place.status.reason
+    assert place.status.status is SkillStatus.RUNNING, place.status.reason
+    assert place.posture.hinged
+    flat = Place()
+    held = BoxObservation("b1", np.array([0.4, 0.0, 0.85]), 0.0, np.array([0.28, 0.28, 0.12]))
+    obs = _obs(boxes={"b1": held})
+    flat.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
+    flat.step(obs)
+    assert flat.status.status is SkillStatus.FAILURE and "unreachable" in flat.status.reason

@@ -50,6 +50,27 @@ def test_squat_follows_the_base_height_directive(rig):
     assert pelvis(backend)[2] > 0.74
 
 
+def test_hip_hinge_brings_the_hands_to_a_floor_box_and_back_up(rig):
+    backend, controller, proprio = rig
+    hands = {"left": (0.55, 0.17, -0.36), "right": (0.55, -0.17, -0.36)}
+    # Ramped over 4 s like a skill would; the torso pitch beyond the waist's share is the
+    # pelvis's (a hinge, ~1.2 rad), which must not count as a fall.
+    for i in range(200):
+        a = min(1.0, i / 150)
+        ramp = {
+            s: (0.25 + a * (x - 0.25), y, 0.1 + a * (z - 0.1)) for s, (x, y, z) in hands.items()
+        }
+        d = Directive(base_height=0.757 + a * (0.53 - 0.757), base_pitch=1.6 * a, hands=ramp)
+        proprio = run(backend, controller, proprio, d, 0.02)
+    proprio = run(backend, controller, proprio, d, 2.0)
+    assert backend.events == []
+    low = [controller._hand_in_base(s)[2] + pelvis(backend)[2] for s in ("left", "right")]
+    assert max(low) < 0.22  # a 0.26 m box on the floor has its upper faces there
+    run(backend, controller, proprio, Directive(), 4.0)
+    assert backend.events == []
+    assert pelvis(backend)[2] > 0.74
+
+
 def test_hand_positions_are_obeyed_and_arms_return_when_masked(rig):
     backend, controller, proprio = rig
     target = (0.30, 0.15, 0.05)

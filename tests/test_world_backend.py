@@ -209,3 +209,26 @@ def test_no_platform_by_default():
     backend.reset()
     support = backend.monitor.supports(backend.data)["b1"]
     assert (support.kind, support.on_platform) == ("floor", False)
+
+
+def test_the_g1_hands_are_solid_and_only_feet_and_hands_may_touch_the_floor():
+    backend = MujocoBackend(sample_instance(0))
+    model, index, monitor = backend.model, backend.index, backend.monitor
+    names = {model.body(int(model.geom_bodyid[g])).name for g in index.robot_geoms}
+    hands = [
+        g
+        for g in index.robot_geoms
+        if model.geom_dataid[g] >= 0 and model.mesh(model.geom_dataid[g]).name.endswith("hand")
+    ]
+    assert len(hands) == 2  # the rubber hands collide
+    feet = [g for geoms in index.foot_geoms.values() for g in geoms]
+    assert not any(monitor._is_body_geom[g] for g in [*hands, *feet])
+    knee = [g for g in index.robot_geoms if "knee" in model.body(int(model.geom_bodyid[g])).name]
+    assert knee and all(monitor._is_body_geom[g] for g in knee)
+    assert "pelvis" in names
+
+
+def test_an_unknown_contact_mesh_is_refused():
+    robot = load_robot("g1").model_copy(update={"contact_meshes": ["left_paw"]})
+    with pytest.raises(BadInputError, match=r"contact_meshes \['left_paw'\] are not meshes"):
+        build_scene(sample_instance(0), robot)

@@ -26,7 +26,8 @@ class DirectiveLimits:
     yaw_rate: tuple[float, float] = (-1.2, 1.2)  # rad/s
     base_height: tuple[float, float] = (0.45, 0.80)  # m, pelvis above the floor
     base_pitch: tuple[float, float] = (-0.1, 0.6)  # rad, forward positive
-    hand_reach: float = 0.75  # m, max distance of a hand target from the base origin
+    hand_reach: float = 0.85  # m, max distance of a hand target from the base origin (a hip
+    # hinge puts the hands 0.58 m ahead of and 0.39 m below the pelvis, wider than a box apart)
     arm_joints: dict[str, tuple[float, float]] = field(default_factory=dict)  # name -> range
     arm_side: dict[str, str] = field(default_factory=dict)  # joint name -> 'left'/'right'
 

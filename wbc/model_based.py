@@ -76,6 +76,9 @@ class WBCConfig:
     # 3 kg box (the quick carry course falls 4/4 without it), but it reads a 2.4 kg box as
     # 3.3-4.4 kg while squeezed, and squatting 10 cm with the box then falls (see docs/wbc.md)
     load_estimation: bool = True
+    # torso pitch beyond this is taken by the pelvis (a hip hinge): the waist alone cannot
+    # bend the G1 far enough to reach a box on the floor
+    waist_pitch_share: float = 0.45
     load_filter: float = 1.0  # s, low-pass time constant of the load estimate
     max_hand_load: float = 4.0  # kg per hand
 
@@ -138,9 +141,10 @@ class ModelBasedWBC(WholeBodyController):
         ranges = {j.name: tuple(self.robot.joint_range[i]) for i, j in enumerate(robot_spec.joints)}
         self._limits = DirectiveLimits(
             base_height=(
-                0.68 * robot_spec.nominal_base_height,
+                0.64 * robot_spec.nominal_base_height,
                 robot_spec.nominal_base_height + 0.02,
             ),
+            base_pitch=(-0.1, 1.7),
             arm_joints={j.name: ranges[j.name] for j in arms},
             arm_side={j.name: j.side for j in arms},
         )
@@ -212,14 +216,23 @@ class ModelBasedWBC(WholeBodyController):
         step = np.array([cfg.max_accel, cfg.max_accel, 2 * cfg.max_accel]) * dt
         self.velocity_ref += np.clip(target_v - self.velocity_ref, -step, step)
         height = directive.base_height if directive.base_height is not None else self.nominal_height
-        self.height_ref += np.clip(
-            height - self.height_ref, -cfg.height_rate * dt, cfg.height_rate * dt
-        )
         pitch = directive.base_pitch if directive.base_pitch is not None else 0.0
-        self.pitch_ref += np.clip(pitch - self.pitch_ref, -cfg.pitch_rate * dt, cfg.pitch_rate * dt)
+        # Height and pitch ramp together, arriving at the same time: straightening the legs
+        # under a torso still bent over tips the G1 forwards (measured: rising from a hip
+        # hinge at the separate rates fell at 1.5 rad of pelvis tilt).
+        dh, dp = height - self.height_ref, pitch - self.pitch_ref
+        duration = max(abs(dh) / cfg.height_rate, abs(dp) / cfg.pitch_rate, dt)
+        share = min(1.0, dt / duration)
+        self.height_ref += share * dh
+        self.pitch_ref += share * dp
         arm_goal = self.nominal_q.copy()
         for name, value in directive.arm_joints.items():
             arm_goal[self._arm_index[name]] = value
+        for side in self.hand_ref:
+            # An arm under hand control is where its hand put it: when the hands are let go,
+            # its joint targets ramp from there (a jump back to the posture swung the G1 over).
+            arm = self._arm_side_indices[side]
+            self.arm_ref[arm] = self._measured_q[arm]
         self.arm_ref += np.clip(arm_goal - self.arm_ref, -cfg.arm_rate * dt, cfg.arm_rate * dt)
         for side, target in directive.hands.items():
             goal = np.asarray(target, dtype=float)
@@ -245,6 +258,7 @@ class ModelBasedWBC(WholeBodyController):
     def step(self, proprio: Proprioception, directive: Directive) -> JointTargets:
         directive.validate(self._limits)
         cfg, dt, robot = self.config, self.control_dt, self.robot
+        self._measured_q = proprio.q
         self._smooth(directive)
         walk = not directive.stand and directive.velocity is not None
         com_height = max(self.robot.com()[2], 0.3) if self.estimator.state is not None else 0.65
@@ -323,7 +337,7 @@ class ModelBasedWBC(WholeBodyController):
         tasks.append(tsid.Task("height", J_base[2:3], np.array([height_acc]), cfg.w_height))
         # Pelvis upright along the heading; torso pitched as asked.
         for name, body, pitch, weight in (
-            ("pelvis", robot.base, 0.0, cfg.w_pelvis),
+            ("pelvis", robot.base, max(0.0, self.pitch_ref - cfg.waist_pitch_share), cfg.w_pelvis),
             ("torso", robot.torso, self.pitch_ref, cfg.w_torso),
         ):
             J = robot.jacobian(body)[3:]

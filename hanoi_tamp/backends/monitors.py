@@ -66,7 +66,25 @@ class GroundTruthMonitor:
         self._is_box_geom = np.zeros(model.ngeom, dtype=bool)
         self._is_box_geom[list(index.box_geoms.values())] = True
         self._rank = {b.name: i for i, b in enumerate(instance.boxes)}  # b1 smallest
+        self._is_body_geom = np.zeros(model.ngeom, dtype=bool)  # robot, not feet or hands
+        self._is_body_geom[list(self._robot_geoms - self._feet_and_hands())] = True
         self.reset()
+
+    def _feet_and_hands(self) -> set[int]:
+        """Collision geoms allowed on the floor: the feet, and the hands (reaching low)."""
+        m = self.model
+        allowed = {int(g) for geoms in self.index.foot_geoms.values() for g in geoms}
+        hands = {
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, h.body)
+            for h in self.robot.hands.values()
+        }
+        for g in self._robot_geoms:
+            body = int(m.geom_bodyid[g])
+            while body > 0 and body not in hands:
+                body = int(m.body_parentid[body])
+            if body in hands:
+                allowed.add(int(g))
+        return allowed
 
     def reset(self) -> None:
         self.events: list[MonitorEvent] = []
@@ -76,11 +94,23 @@ class GroundTruthMonitor:
         self._robot_touch: dict[str, float] = {}
 
     # --- state queries ----------------------------------------------------
-    def robot_fallen(self, data: mujoco.MjData) -> bool:
+    def robot_fallen(self, data: mujoco.MjData) -> str | None:
+        """Why the robot is down (pelvis low or tipped, a knee or body on the floor), or None."""
         base = self.index.base_body
         height = data.xpos[base][2]
+        if height < self.robot.fall.min_base_height:
+            return f"pelvis at {height:.2f} m"
         tilt = _tilt(data.xmat[base].reshape(3, 3)[:, 2])
-        return bool(height < self.robot.fall.min_base_height or tilt > self.robot.fall.max_tilt)
+        if tilt > self.robot.fall.max_tilt:
+            return f"pelvis tilted {tilt:.2f} rad"
+        pairs = data.contact.geom[: data.ncon]
+        floor = self.index.floor_geom
+        for g1, g2 in pairs[(pairs == floor).any(axis=1)]:
+            other = g2 if g1 == floor else g1
+            if self._is_body_geom[other]:
+                body = self.model.body(int(self.model.geom_bodyid[other])).name
+                return f"{body} on the floor"
+        return None
 
     def tower_of(self, xy: np.ndarray) -> str | None:
         for tower in self.instance.towers:
@@ -141,10 +171,9 @@ class GroundTruthMonitor:
         """Update with the current state; return the events first seen now."""
         before = len(self.events)
         now = data.time
-        if self.robot_fallen(data):
-            self._record(
-                "fall", "robot", now, f"pelvis at {data.xpos[self.index.base_body][2]:.2f} m"
-            )
+        down = self.robot_fallen(data)
+        if down is not None:
+            self._record("fall", "robot", now, down)
         supports = self.supports(data)
         for box, support in supports.items():
             if support.touched_by_robot:

@@ -34,7 +34,8 @@ DEFAULT_BOX_SIZE = (0.30, 0.30, 0.30)  # m; stands in for a stack whose boxes ar
 Standoff = Callable[
     [tuple[float, float], float, tuple[float, float, float], tuple[float, float]], Pose2D
 ]
-"""``standoff(tower_xy, tower_yaw, box_size, robot_xy) -> (x, y, yaw)``."""
+"""``standoff(tower_xy, tower_yaw, box_size, robot_xy, floor=False) -> (x, y, yaw)``;
+``floor``: the box picked or placed there is on the floor."""
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ def simple_standoff(
     tower_yaw: float,
     box_size: tuple[float, float, float],
     robot_xy: tuple[float, float],
+    floor: bool = False,
 ) -> Pose2D:
     """Stand ``0.25 m + half the box depth`` from the stack, facing it from the robot's side.
 
@@ -107,7 +109,9 @@ def goto_target(
         stack.append(following.args[0])  # the box about to be set down there
     if view.state.holding and view.state.holding not in stack:
         stack.append(view.state.holding)
-    return tuple(standoff((x, y), yaw, _widest(view, stack), view.robot_pose[:2]))
+    # One box there (the one picked up, or the one set down): the hands work at the floor.
+    floor = len(stack) == 1
+    return tuple(standoff((x, y), yaw, _widest(view, stack), view.robot_pose[:2], floor=floor))
 
 
 def _carry_extent(view: WorldView, box: str) -> tuple[float, float]:

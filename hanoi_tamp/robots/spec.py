@@ -90,6 +90,11 @@ class RobotSpec(BaseModel):
     joints: list[JointSpec]
     feet: dict[Literal["left", "right"], FrameSpec]
     hands: dict[Literal["left", "right"], FrameSpec]
+    contact_meshes: list[str] = Field(
+        default_factory=list,
+        description="visual-only meshes of the MJCF that the scene makes collide (real hands "
+        "a model leaves out of contact)",
+    )
     camera: CameraSpec
     standing_pose: dict[str, float] = Field(description="joint angles, rad; others 0")
     nominal_base_height: float = Field(description="pelvis height in the standing pose, m")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from hanoi_tamp.errors import BadInputError
 from hanoi_tamp.robots import RobotSpec
 from hanoi_tamp.world.instance import POINT_MASS, BoxSpec, HanoiInstance
 from hanoi_tamp.world.randomization import DynamicsParams
@@ -256,6 +257,21 @@ _BOX_COLORS = [
 ]
 
 
+def _enable_contact_meshes(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
+    """Make the robot spec's ``contact_meshes`` collide (a real robot's hands touch things)."""
+    wanted = set(robot.contact_meshes)
+    found = set()
+    for geom in spec.geoms:
+        if geom.meshname in wanted:
+            geom.contype, geom.conaffinity = 1, 1
+            found.add(geom.meshname)
+    missing = wanted - found
+    if missing:
+        raise BadInputError(
+            f"robot {robot.name}: contact_meshes {sorted(missing)} are not meshes of its MJCF"
+        )
+
+
 def build_spec(instance: HanoiInstance, robot: RobotSpec, physics_dt: float = PHYSICS_DT):
     """The scene as an MjSpec (not compiled), for callers that want to add more."""
     spec = mujoco.MjSpec.from_file(str(robot.mjcf_path()))
@@ -270,6 +286,7 @@ def build_spec(instance: HanoiInstance, robot: RobotSpec, physics_dt: float = PH
     spec.option.impratio = 10
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
+    _enable_contact_meshes(spec, robot)
     _replace_actuators(spec, robot)
     _add_robot_frames(spec, robot)
     _add_visuals(spec)

@@ -223,6 +223,9 @@ feet:
     - 0.035
     - 0.0
     - -0.035
+contact_meshes:
+- left_rubber_hand
+- right_rubber_hand
 hands:
   left:
     body: left_wrist_yaw_link
@@ -260,7 +263,7 @@ standing_pose:
 nominal_base_height: 0.7566
 fall:
   min_base_height: 0.45
-  max_tilt: 0.9
+  max_tilt: 1.45
 sources:
   torque_limit: 'joint actuatorfrcrange of MuJoCo Menagerie unitree_g1/g1.xml (rev 1.0): hips/knees 88-139,
     ankles 50, waist 88/50/50, arms 25, wrist pitch/yaw 5 N·m'
@@ -276,5 +279,8 @@ sources:
   standing_pose: bent knees (hip pitch -0.31, knee 0.67, ankle pitch -0.36) from shared/docs/WBC_NOTES.md;
     arms as the model's stand keyframe; pelvis height with the soles on the floor computed from the foot
     spheres
+  contact_meshes: the Menagerie model's rubber hands are visual only; the real robot's hands are solid, and
+    with them the grip on a box is the palms', not the wrists'
   feet: sole centre of the four foot contact spheres, 3.5 cm ahead of and below the ankle site
-  fall: pelvis below 0.45 m (standing 0.757, deepest squat ~0.55) or tilted beyond 0.9 rad
+  fall: pelvis below 0.45 m (standing 0.757, deepest squat ~0.54) or tilted beyond 1.45 rad (reaching
+    a floor box hinges the pelvis forward ~1.25 rad); any link but the feet and hands on the floor also counts
