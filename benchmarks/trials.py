@@ -175,11 +175,13 @@ def run_all(
     progress,
     run_one: Callable[[Any, Any], dict],
     serial: Sequence = (),
+    status: Callable[[list[dict]], str] | None = None,
 ) -> list[dict]:
     """Run ``trials`` on ``workers`` processes, then ``serial`` here one at a time.
 
     ``run_one(trial, settings)`` returns a trial's record; each is logged as it
-    finishes.  Returns the records in the order they finished.
+    finishes.  ``status(records so far)`` (default: the last key) labels the
+    progress bar.  Returns the records in the order they finished.
     """
     records = []
     task = progress.add_task("trials", total=len(trials) + len(serial))
@@ -187,7 +189,8 @@ def run_all(
     def done(record: dict) -> None:
         log.append(record)
         records.append(record)
-        progress.update(task, advance=1, description=record["key"])
+        label = status(records) if status is not None else record["key"]
+        progress.update(task, advance=1, description=label)
 
     if workers > 1 and len(trials) > 1:
         worker = importable(run_one)
@@ -234,10 +237,13 @@ def run_resumable(
     run_one: Callable[[Any, Any], dict],
     console: Console,
     serial: Callable[[Any], bool] | None = None,
+    status: Callable[[list[dict]], str] | None = None,
+    runner: Callable[..., list[dict]] | None = None,
 ) -> Outcome:
     """Run the ``trials`` not yet in ``<out_dir>/trials.jsonl`` with a progress bar.
 
     Trials for which ``serial`` is true run last, one at a time, in this process.
+    ``runner`` replaces :func:`run_all` (same arguments), e.g. to run on a cluster.
     """
     log = TrialLog(out_dir / "trials.jsonl")
     finished = load_finished(log.path, settings)
@@ -250,7 +256,7 @@ def run_resumable(
     pooled = [t for t in todo if not (serial is not None and serial(t))]
     started = time.time()
     with Progress(console=console, transient=True) as progress:
-        new = run_all(pooled, settings, workers, log, progress, run_one, alone)
+        new = (runner or run_all)(pooled, settings, workers, log, progress, run_one, alone, status)
     by_key = finished | {r["key"]: r for r in new}
     return Outcome(
         [by_key[t.key] for t in trials], len(new), len(trials) - len(todo), started, log.path

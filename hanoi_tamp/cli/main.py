@@ -8,6 +8,7 @@ import typer
 
 from hanoi_tamp import __version__
 from hanoi_tamp.cli import (
+    bench_commands,
     bt_commands,
     plan_commands,
     run_commands,
@@ -29,6 +30,7 @@ wbc_commands.register(app)
 run_commands.register(app)
 trace_commands.register(app)
 bt_commands.register(app)
+bench_commands.register(app)
 
 
 def _version(value: bool) -> None:

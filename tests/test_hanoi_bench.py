@@ -1,0 +1,166 @@
+"""The Humanoid Hanoi harness: metrics, failure causes, resume, determinism, Ray, the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import invoke, one_error_line
+from rich.console import Console
+
+from benchmarks import hanoi_bench as hb
+from benchmarks import hanoi_compare as hc
+
+# Fields that depend on the machine or the output directory, not on the episode.
+MACHINE_FIELDS = ("wall_seconds", "episode_wall", "trace", "trace_dir", "settings")
+
+
+def _record(success, moves, skills_ok, events=(), reason="", failed_kind="pickup"):
+    skills = [{"kind": "goto", "outcome": "success", "reason": "", "duration": 1.0}] * skills_ok
+    if not success:
+        skills = [*skills, {"kind": failed_kind, "outcome": "failure", "reason": reason}]
+    record = {
+        "key": "x",
+        "setting": "nominal",
+        "success": success,
+        "reason": reason,
+        "moves_completed": moves,
+        "skills_succeeded": skills_ok,
+        "skills": skills,
+        "events": [{"kind": k, "time": 1.0, "detail": ""} for k in events],
+        "sim_time": 10.0,
+        "episode_wall": 5.0,
+        "pose_error": {"b1": (0.01, -0.02, 0.03)} if success else None,
+        "error": None,
+    }
+    record["failure"] = None if success else hb.classify_failure(record)
+    return record
+
+
+def test_failures_are_put_down_to_a_cause_and_a_skill():
+    fall = _record(False, 1, 5, events=["fall"], reason="robot fell", failed_kind="goto_with_box")
+    assert fall["failure"] == {"skill": "goto_with_box", "cause": "fall"}
+    drop = _record(False, 2, 9, events=["drop"], reason="replan budget exhausted")
+    assert drop["failure"]["cause"] == "drop"
+    seen = _record(False, 0, 1, reason="box b1 not perceived (never seen)")
+    assert seen["failure"] == {"skill": "pickup", "cause": "perception"}
+    assert _record(False, 0, 1, reason="hands closed on nothing")["failure"]["cause"] == "skill"
+
+
+def test_summary_has_survival_failures_and_errors_over_successes():
+    records = [
+        _record(True, 7, 30),  # replanned: more skills than the plan's 28, still survives all
+        _record(False, 1, 5, events=["fall"], reason="fell", failed_kind="goto_with_box"),
+        _record(False, 3, 13, events=["drop"]),
+        _record(False, 0, 0, reason="not perceived"),
+    ]
+    s = hb.summarize_setting(records, boxes=3)
+    assert s["episodes"] == 4 and s["successes"] == 1 and s["success_rate"] == 0.25
+    low, high = s["success_ci95"]
+    assert 0.0 < low < 0.25 < high < 1.0
+    assert len(s["survival_per_skill"]) == 28 and len(s["survival_per_move"]) == 7
+    assert s["survival_per_skill"][0] == 0.75  # one episode failed its first skill
+    assert s["survival_per_skill"][5] == 0.5  # ... and one after five
+    assert s["survival_per_skill"][-1] == s["survival_per_move"][-1] == 0.25
+    assert s["failures_by_cause"] == {"fall": 1, "drop": 1, "perception": 1}
+    assert s["failures_by_skill"]["goto_with_box"] == 1
+    assert s["moves_completed"] == {0: 1, 1: 1, 3: 1, 7: 1}
+    assert s["final_pose_error"]["y_m"]["mean"] == pytest.approx(0.02)
+    assert s["real_time_factor"] == pytest.approx(2.0)
+
+
+def test_wilson_interval_and_the_two_proportion_test():
+    assert hb.wilson_interval(0, 10)[0] == 0.0 and hb.wilson_interval(10, 10)[1] == 1.0
+    assert hb.wilson_interval(0, 0) is None
+    assert hc.two_proportion_p(5, 10, 5, 10) == pytest.approx(1.0)
+    assert hc.two_proportion_p(10, 10, 0, 10) < 0.001
+    assert 0.05 < hc.two_proportion_p(7, 10, 5, 10) < 1.0
+
+
+def _run(tmp_path, episodes, **kwargs):
+    settings = hb.Settings(world="symbolic", **kwargs)
+    return hb.run_benchmark(
+        episodes, (False,), settings, tmp_path, workers=1, console=Console(quiet=True)
+    )
+
+
+def test_an_interrupted_run_resumes_and_keeps_every_trace(tmp_path):
+    first = _run(tmp_path, 2)
+    assert first["trials_run"] == 2 and first["results"]["nominal"]["successes"] == 2
+    again = _run(tmp_path, 3)
+    assert again["trials_run"] == 1 and again["trials_reused"] == 2
+    lines = (tmp_path / "trials.jsonl").read_text().splitlines()
+    assert len(lines) == 3
+    assert len(list((tmp_path / "traces").glob("*.jsonl"))) == 3
+    assert (tmp_path / "survival.png").stat().st_size > 0
+    # Other settings are other results: nothing is reused for them.
+    assert _run(tmp_path, 1, planner="recursion")["trials_reused"] == 0
+
+
+def _episode_fields(record):
+    return {k: v for k, v in record.items() if k not in MACHINE_FIELDS}
+
+
+def test_the_same_instance_plays_out_the_same_with_physics():
+    settings = hb.Settings(max_sim_time=5.0)
+    episode = hb.Episode(0, dr=True)
+    first = hb.run_one(episode, settings)
+    second = hb.run_one(episode, settings)
+    assert first["error"] is None, first["error"]
+    assert first["sim_time"] >= 5.0  # it ran to the time budget
+    assert _episode_fields(first) == _episode_fields(second)
+
+
+def test_ray_gives_the_same_episodes_as_the_process_pool(tmp_path):
+    pytest.importorskip("ray")
+    import ray
+
+    settings = hb.Settings(world="symbolic", planner="recursion")
+    console = Console(quiet=True)
+    pool = hb.run_benchmark(3, (False, True), settings, tmp_path / "pool", 2, console=console)
+    try:
+        cluster = hb.run_benchmark(
+            3, (False, True), settings, tmp_path / "ray", 2, ray_address="local", console=console
+        )
+    finally:
+        ray.shutdown()
+
+    def outcomes(result):
+        timing = ("episode_wall_s", "real_time_factor")
+        return {s: {k: v for k, v in r.items() if k not in timing} for s, r in result.items()}
+
+    assert outcomes(pool["results"]) == outcomes(cluster["results"])
+
+    def by_key(directory):
+        lines = (directory / "trials.jsonl").read_text().splitlines()
+        return {r["key"]: _episode_fields(r) for r in map(json.loads, lines)}
+
+    assert by_key(tmp_path / "pool") == by_key(tmp_path / "ray")
+
+
+def test_cli_runs_compares_and_refuses_bad_input(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out, planner in ((a, "pyperplan"), (b, "recursion")):
+        result = invoke(
+            "bench",
+            "hanoi",
+            "--episodes",
+            2,
+            "--world",
+            "symbolic",
+            "--workers",
+            1,
+            "--planner",
+            planner,
+            "--out",
+            out,
+        )
+        assert result.exit_code == 0, result.output
+        assert json.loads((out / "summary.json").read_text())["results"]["nominal"]["episodes"] == 2
+    compared = invoke("bench", "compare", a, b, "--json", tmp_path / "c.json")
+    assert compared.exit_code == 0, compared.output
+    assert json.loads((tmp_path / "c.json").read_text())["nominal"]["significant"] is False
+    bad = invoke("bench", "hanoi", "--episodes", 1, "--planner", "nope", "--out", tmp_path / "x")
+    assert bad.exit_code == 2 and "unknown planner 'nope'" in one_error_line(bad)
+    missing = invoke("bench", "compare", a, tmp_path / "nowhere")
+    assert missing.exit_code == 2 and "no benchmark results" in one_error_line(missing)
