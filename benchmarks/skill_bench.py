@@ -22,10 +22,14 @@ same in both settings too.
    if Pickup reported success, Place back on the platform
    (``PlaceParams(box, tower pose, onto=None, support_height=platform)``) and
    1 s standing.
-2. ``goto``.  ``sample_instance(seed, dr)`` (all boxes on l1), the robot at
+2. ``pickup-floor``.  The same with a Humanoid Hanoi box (edges, mass and
+   friction from the instance sampler, :data:`hanoi_tamp.world.instance.SAMPLING`)
+   standing on the floor, the robot at the floor standoff: the case every
+   Hanoi episode's first move ends in.
+3. ``goto``.  ``sample_instance(seed, dr)`` (all boxes on l1), the robot at
    the origin facing +x; GoTo to the standoff of a random tower (its stack's
    widest box, 0.30 m for an empty tower), then 1 s standing.
-3. ``goto-with-box``.  The same instance; the robot starts at l1's standoff
+4. ``goto-with-box``.  The same instance; the robot starts at l1's standoff
    facing the stack square-on (:data:`CARRY_YAW_OFFSET` = 0: turned by up to
    18°, the squatting knee hits the bottom box and the G1 falls before the
    carry starts; the turned case is scenario 1's), picks up the top box
@@ -82,7 +86,8 @@ from rich.table import Table
 from benchmarks import trials
 from benchmarks.trials import rate
 
-SCENARIOS = ("pickup-place", "goto", "goto-with-box")
+SCENARIOS = ("pickup-place", "pickup-floor", "goto", "goto-with-box")
+PICK_SCENARIOS = ("pickup-place", "pickup-floor")  # a Pickup then a Place back
 BENCH_VERSION = 1  # bump when a change makes old trial records incomparable
 
 #: Published skill-training ranges, edges restricted to what fits between the hands.
@@ -104,7 +109,7 @@ LIFTED = 0.03  # m above its start height the box must be, held, after Pickup
 UPRIGHT = math.radians(10.0)  # rad of box tilt that still counts as upright
 PLACE_POSITION_TOLERANCE = 0.06  # m (Place's own tolerance)
 PLACE_HEIGHT_TOLERANCE = 0.05  # m
-_STREAM = {"pickup-place": 101, "goto": 202, "goto-with-box": 303}
+_STREAM = {"pickup-place": 101, "goto": 202, "goto-with-box": 303, "pickup-floor": 404}
 
 
 @dataclass(frozen=True)
@@ -150,6 +155,17 @@ class PickupDraw:
     friction: float
     support: float  # m, platform height (0: the floor)
     yaw_offset: float  # rad
+
+
+def draw_floor_pickup(rng: np.random.Generator) -> PickupDraw:
+    """A Humanoid Hanoi box (the instance sampler's size, mass and friction) on the floor."""
+    from hanoi_tamp.world.instance import SAMPLING
+
+    size = tuple(float(v) for v in rng.uniform(*SAMPLING.size_range, size=3))
+    mass = float(rng.uniform(*SAMPLING.mass))
+    friction = float(rng.uniform(*SAMPLING.friction))
+    yaw_offset = float(rng.uniform(-YAW_OFFSET, YAW_OFFSET))
+    return PickupDraw(size, mass, friction, 0.0, yaw_offset)
 
 
 def draw_pickup(rng: np.random.Generator) -> PickupDraw:
@@ -456,7 +472,8 @@ def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
     from hanoi_tamp.world.instance import HanoiInstance
     from skills.place import Place, PlaceParams
 
-    draw = draw_pickup(trial_rng(trial))
+    floor_only = trial.scenario == "pickup-floor"
+    draw = (draw_floor_pickup if floor_only else draw_pickup)(trial_rng(trial))
     sampled = base_instance(trial, settings, n_boxes=1)
     box = sampled.boxes[0].model_copy(
         update={"size": draw.size, "mass": draw.mass, "friction": draw.friction}
@@ -570,6 +587,7 @@ def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
 
 TRIALS = {
     "pickup-place": pickup_place_trial,
+    "pickup-floor": pickup_place_trial,
     "goto": goto_trial,
     "goto-with-box": goto_with_box_trial,
 }
@@ -670,7 +688,7 @@ def _goto_extra(runs: list[dict]) -> dict:
 def summarize_setting(scenario: str, records: list[dict]) -> dict:
     valid = [r for r in records if not r.get("error")]
     out: dict = {"trials": len(records), "errors": len(records) - len(valid)}
-    if scenario == "pickup-place":
+    if scenario in PICK_SCENARIOS:
         for group, chosen in (("all", valid), ("low", [r for r in valid if r["low"]])):
             picks = [r["pickup"] for r in chosen]
             places = [r["place"] for r in chosen if r.get("place")]
@@ -740,17 +758,19 @@ def tables(summary: dict) -> list[Table]:
 
     for scenario, settings in summary.items():
         for setting, s in settings.items():
-            if scenario == "pickup-place":
-                for group in ("all", "low"):
+            if scenario in PICK_SCENARIOS:
+                groups = ("all", "low") if scenario == "pickup-place" else ("all",)
+                for group in groups:
                     g = s[group]
-                    row(f"pickup ({group})", setting, g["pickup"])
+                    label = group if scenario == "pickup-place" else "Hanoi box on the floor"
+                    row(f"pickup ({label})", setting, g["pickup"])
                     p = g["place"]
                     extra = (
                         f"{_mean(p['position_error_cm'])} cm, {_mean(p['yaw_error_deg'])}°"
                         if p["runs"]
                         else ""
                     )
-                    row(f"place ({group})", setting, p, extra)
+                    row(f"place ({label})", setting, p, extra)
             elif scenario == "goto":
                 g = s["goto"]
                 extra = (

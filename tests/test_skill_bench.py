@@ -74,6 +74,18 @@ def test_benchmark_draws_are_seeded_and_the_same_with_and_without_dr():
     assert sum(d.support < sb.LOW_SUPPORT for d in draws) > floor  # some low platforms too
 
 
+def test_floor_pickups_draw_hanoi_boxes_on_the_floor():
+    from hanoi_tamp.world.instance import SAMPLING
+
+    draws = [
+        sb.draw_floor_pickup(sb.trial_rng(sb.Trial("pickup-floor", False, s))) for s in range(50)
+    ]
+    low, high = SAMPLING.size_range
+    assert all(low <= edge <= high for d in draws for edge in d.size)
+    assert all(d.support == 0.0 for d in draws)
+    assert len({d.size for d in draws}) == 50
+
+
 def test_turned_standoff_keeps_the_distance_and_faces_the_tower():
     from hanoi_tamp.world.instance import TowerSpec
     from skills.standoff import standoff_pose
