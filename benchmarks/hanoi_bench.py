@@ -101,7 +101,13 @@ def run_episode_trial(episode: Episode, settings: Settings) -> dict:
     result = run_episode(instance, goal, config, world=settings.world, trace=trace)
     wall = time.perf_counter() - began
     skills = [
-        {"kind": s.kind, "outcome": s.outcome, "reason": s.reason, "duration": s.end - s.start}
+        {
+            "kind": s.kind,
+            "action": s.action,
+            "outcome": s.outcome,
+            "reason": s.reason,
+            "duration": s.end - s.start,
+        }
         for s in result.skills
     ]
     events = [{"kind": e.kind, "time": e.time, "detail": e.detail} for e in result.events]
@@ -110,7 +116,7 @@ def run_episode_trial(episode: Episode, settings: Settings) -> dict:
         "success": result.success,
         "reason": result.reason,
         "moves_completed": result.moves_completed,
-        "skills_succeeded": sum(s["outcome"] == "success" for s in skills),
+        "skills_succeeded": plan_skills_succeeded(skills),
         "skills": skills,
         "replans": len(result.replans),
         "events": events,
@@ -121,6 +127,14 @@ def run_episode_trial(episode: Episode, settings: Settings) -> dict:
     }
     record["failure"] = None if result.success else classify_failure(record)
     return record
+
+
+def plan_skills_succeeded(skills: list[dict]) -> int:
+    """Successful skill runs that were plan steps (not the executor's looking around)."""
+    from hanoi_tamp.execution.executor import LOOK_AROUND
+
+    look = str(LOOK_AROUND)
+    return sum(s["outcome"] == "success" and s.get("action") != look for s in skills)
 
 
 def final_pose_error(trace: Path, instance, boxes: int) -> dict | None:
@@ -282,9 +296,9 @@ def plot(summary: dict, out_dir: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     colors = {"nominal": "tab:blue", "dr": "tab:red"}
     for setting, s in summary.items():
-        curve = s["survival_per_skill"]
+        curve = [1.0, *s["survival_per_skill"]]  # every episode starts
         ax.step(
-            range(1, len(curve) + 1),
+            range(len(curve)),
             [100 * v for v in curve],
             where="post",
             color=colors.get(setting),
@@ -382,8 +396,12 @@ def run_benchmark(
     keep_traces: bool = True,
     console: Console | None = None,
     argv: list[str] | None = None,
+    command: str | None = None,
 ) -> dict:
-    """Run (or resume) the benchmark into ``out_dir``; return the summary JSON written there."""
+    """Run (or resume) the benchmark into ``out_dir``; return the summary JSON written there.
+
+    ``command`` is recorded as the command line (default: the ``python -m`` form of ``argv``).
+    """
     from hanoi_tamp.errors import BadInputError
     from hanoi_tamp.planning.planners import get_planner
 
@@ -397,6 +415,10 @@ def run_benchmark(
     trace_dir = str(out_dir / "traces") if keep_traces else None
     todo = [Episode(i, dr, trace_dir) for dr in dr_settings for i in range(episodes)]
     runner = ray_runner(ray_address) if ray_address else None
+    # Provenance before the run: the code the episodes run is the code as it starts.
+    header = trials.provenance("hanoi", "benchmarks.hanoi_bench", argv, git=True)
+    if command is not None:
+        header["command"] = command
     outcome = trials.run_resumable(
         todo,
         settings,
@@ -409,7 +431,7 @@ def run_benchmark(
     )
     summary = summarize(outcome.records, settings)
     result = {
-        **trials.provenance("hanoi", "benchmarks.hanoi_bench", argv, git=True),
+        **header,
         "settings": {**settings.__dict__, "episodes": episodes},
         "published_success": PUBLISHED,
         **outcome.report(),
@@ -427,6 +449,34 @@ def run_benchmark(
     return result
 
 
+def resummarize(out_dir: Path, console: Console | None = None) -> dict:
+    """Recompute ``summary.json`` and the plots from ``trials.jsonl`` without running anything.
+
+    The run's own provenance and settings are kept; ``resummarized`` records the code
+    that computed the metrics now.
+    """
+    import json
+
+    from hanoi_tamp.errors import BadInputError
+
+    console = console or Console()
+    try:
+        previous = json.loads((out_dir / "summary.json").read_text())
+        lines = (out_dir / "trials.jsonl").read_text().splitlines()
+    except FileNotFoundError as error:
+        raise BadInputError(f"no benchmark run in {out_dir}: {error.filename} is missing") from None
+    wanted = {k: v for k, v in previous["settings"].items() if k != "episodes"}
+    records = [r for r in map(json.loads, lines) if r.get("settings") == wanted]
+    settings = Settings(**wanted)
+    summary = summarize(records, settings)
+    result = previous | {"results": summary, "resummarized": trials.git_state()}
+    plots = plot(summary, out_dir)
+    (out_dir / "summary.json").write_text(json.dumps(result, indent=1) + "\n")
+    console.print(table(summary))
+    console.print(f"plots: {', '.join(str(p) for p in plots)}")
+    return result
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--dr", action="store_true", help="with dynamics randomization")
@@ -441,6 +491,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local': here)")
     parser.add_argument("--no-traces", action="store_true", help="keep no episode traces")
     parser.add_argument("--out", type=Path, required=True, help="results directory")
+    parser.add_argument(
+        "--summarize-only", action="store_true", help="recompute summary and plots of --out"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -459,6 +512,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     dr = (False, True) if args.both else ((True,) if args.dr else (False,))
     try:
+        if args.summarize_only:
+            resummarize(args.out)
+            return 0
         run_benchmark(
             args.episodes,
             dr,

@@ -93,8 +93,22 @@ def test_an_interrupted_run_resumes_and_keeps_every_trace(tmp_path):
     assert len(lines) == 3
     assert len(list((tmp_path / "traces").glob("*.jsonl"))) == 3
     assert (tmp_path / "survival.png").stat().st_size > 0
+    # The metrics can be recomputed from the records alone.
+    again_summary = hb.resummarize(tmp_path, console=Console(quiet=True))
+    assert again_summary["results"] == again["results"]
     # Other settings are other results: nothing is reused for them.
     assert _run(tmp_path, 1, planner="recursion")["trials_reused"] == 0
+
+
+def test_looking_around_is_no_plan_step():
+    from hanoi_tamp.execution.executor import LOOK_AROUND
+
+    skills = [
+        {"kind": "goto", "action": str(LOOK_AROUND), "outcome": "success"},
+        {"kind": "goto", "action": "(locomotion origin l1)", "outcome": "success"},
+        {"kind": "pickup", "action": "(unstack b1 b2 l1)", "outcome": "failure"},
+    ]
+    assert hb.plan_skills_succeeded(skills) == 1
 
 
 def _episode_fields(record):

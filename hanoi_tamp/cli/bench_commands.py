@@ -81,7 +81,7 @@ def hanoi_command(
             workers,
             ray,
             traces,
-            argv=sys.argv[1:],
+            command=" ".join(["hanoi-tamp", *sys.argv[1:]]),
         )
 
 

@@ -62,6 +62,10 @@ DEFAULT_SKILL_TIMEOUTS = {"goto": 120.0, "goto_with_box": 150.0, "pickup": 60.0,
 """s of simulated time before a skill that has not finished counts as stalled."""
 
 
+LOOK_AROUND = GroundAction("locomotion", ("here", "look"))
+"""The executor's own turn to look for boxes: a GoTo that is no step of the plan."""
+
+
 @dataclass
 class ExecutionConfig:
     """Knobs of the executor (simulated seconds unless noted)."""
@@ -212,7 +216,7 @@ class ExecutionContext:
         if targets is None or "goto" not in self.skills:
             return None
         for target in targets():
-            action = GroundAction("locomotion", ("here", "look"))
+            action = LOOK_AROUND
             running = self.start_skill(SkillCall("goto", {"target": target}, action))
             while not running.skill.status.done:
                 if self.world.time - running.start >= running.timeout:
