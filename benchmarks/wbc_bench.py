@@ -38,6 +38,11 @@ the same scene with and without DR, and the same DR draw as the Hanoi task.
 4. ``squat``.  Stand, then 5 x (squat to a 0.55 m pelvis with the torso pitched
    0.3 rad and the hands forward, hold 1 s, rise to the standing height, hold
    1 s).  Falls, and the lowest pelvis height reached per squat.
+4b. ``floor-reach``.  Stand, then 5 x (hinge at the hips, over 4 s, to a 0.53 m pelvis
+   with the torso pitched 1.6 rad and the hands 0.55 m ahead of and 0.36 m below the
+   pelvis: the side faces of a 0.26 m box on the floor; hold 2 s; rise over 4 s; hold
+   1 s).  Falls, and how low the higher hand got per reach (estimated from the
+   encoders over the true pelvis height).
 5. ``rtf``.  Stand 1 s, then walk at 0.4 m/s for 10 s; the wall time of the
    walking control loop (directive, controller, backend step) gives the
    real-time factor.  Bare ``mj_step`` of the same compiled model from the
@@ -90,7 +95,7 @@ from wbc.program import (
 if TYPE_CHECKING:
     import mujoco  # imported where used: hanoi_tamp must set MUJOCO_GL before mujoco loads
 
-SCENARIOS = ("push", "velocity", "carry", "squat", "rtf")
+SCENARIOS = ("push", "velocity", "carry", "squat", "floor-reach", "rtf")
 
 PUSH_MAGNITUDES = (10.0, 15.0, 20.0, 30.0)  # N·s, standing
 WALK_PUSH = 10.0  # N·s, while walking
@@ -187,7 +192,8 @@ def cases(scenario: str) -> list[str]:
         return ["stand", *standing, *(f"walk-{d}-{WALK_PUSH:g}" for d in DIRECTIONS)]
     if scenario == "velocity":
         return list(VELOCITY_COMMANDS)
-    return {"carry": ["course"], "squat": ["squat-rise"], "rtf": ["walk-0.4"]}[scenario]
+    cases = {"carry": ["course"], "squat": ["squat-rise"], "floor-reach": ["hinge-rise"]}
+    return cases.get(scenario, ["walk-0.4"])
 
 
 def make_trials(scenarios: Sequence[str], trials: int, dr_settings: Sequence[bool]) -> list[Trial]:
@@ -552,6 +558,54 @@ def squat_trial(trial: Trial, settings: Settings) -> dict:
     return record
 
 
+# --- scenario 4b: reaching the floor -----------------------------------------------------
+# The deepest hip hinge of skills/body.py: hands at the side faces of a 0.26 m box on the floor.
+HINGE_HEIGHT, HINGE_PITCH = 0.53, 1.6
+HINGE_HANDS = {"left": (0.55, 0.17, -0.36), "right": (0.55, -0.17, -0.36)}
+HINGE_UP_HANDS = {"left": (0.25, 0.17, 0.10), "right": (0.25, -0.17, 0.10)}
+FLOOR_BOX_TOP = 0.26  # m; hands below this are on the side faces of the smallest Hanoi box
+
+
+def floor_reach_program(height: float, reps: int) -> DirectiveProgram:
+    standing = Segment(1.5, base_height=height, base_pitch=0.0, label="stand")
+    down = Segment(
+        6.0,
+        base_height=HINGE_HEIGHT,
+        base_pitch=HINGE_PITCH,
+        hands=HINGE_HANDS,
+        blend=4.0,
+        label="reach",
+    )
+    up = Segment(
+        5.0, base_height=height, base_pitch=0.0, hands=HINGE_UP_HANDS, blend=4.0, label="rise"
+    )
+    return DirectiveProgram([standing, *[down, up] * reps, standing], name="floor-reach")
+
+
+def floor_reach_trial(trial: Trial, settings: Settings) -> dict:
+    """5 x (hinge down until the hands are at a floor box's side faces, hold, rise)."""
+    program = floor_reach_program(nominal_height(settings), settings.timing.squat_reps)
+    episode = Episode(trial, settings, program)
+    hand_heights: dict[int, list[float]] = {}
+
+    def sample() -> None:
+        index = program.segment_index(episode.time - 1e-9)
+        hands = episode.controller.diagnostics.hands
+        if hands:
+            low = max(float(h[2]) for h in hands.values())  # the higher of the two hands
+            hand_heights.setdefault(index, []).append(episode.base_height() + low)
+
+    episode.run_until(program.duration, sample)
+    reaches = [i for i, s in enumerate(program.segments) if s.label == "reach"]
+    rises = [i for i, s in enumerate(program.segments) if s.label == "rise"]
+    record = {
+        "hand_bottoms": [min(hand_heights[i]) for i in reaches if i in hand_heights],
+        "reps_done": sum(program.starts[i + 1] <= episode.time + 1e-9 for i in rises),
+    }
+    record.update(episode.result())
+    return record
+
+
 # --- scenario 5: real-time factor -------------------------------------------------------------
 @contextlib.contextmanager
 def one_core() -> Iterator[int | None]:
@@ -622,6 +676,7 @@ TRIALS: dict[str, Callable[[Trial, Settings], dict]] = {
     "velocity": velocity_trial,
     "carry": carry_trial,
     "squat": squat_trial,
+    "floor-reach": floor_reach_trial,
     "rtf": rtf_trial,
 }
 
@@ -729,6 +784,24 @@ def summarize_squat(records: list[dict]) -> dict:
     }
 
 
+def summarize_floor_reach(records: list[dict]) -> dict:
+    rows = _valid(records)
+    if not rows:
+        return {}
+    bottoms = [h for r in rows for h in r["hand_bottoms"]]
+    falls = sum(r["fell"] for r in rows)
+    return {
+        "trials": len(rows),
+        "falls": falls,
+        "fall_rate": rate(falls, len(rows)),
+        "reps_done_mean": float(np.mean([r["reps_done"] for r in rows])),
+        "hand_bottom_mean": float(np.mean(bottoms)) if bottoms else None,
+        "hand_bottom_worst": max(bottoms) if bottoms else None,
+        "reaches": len(bottoms),
+        "reaches_below_box_top": sum(h < FLOOR_BOX_TOP for h in bottoms),
+    }
+
+
 def summarize_rtf(records: list[dict]) -> dict:
     rows = _valid(records)
     if not rows:
@@ -753,6 +826,7 @@ SUMMARIES = {
     "velocity": summarize_velocity,
     "carry": summarize_carry,
     "squat": summarize_squat,
+    "floor-reach": summarize_floor_reach,
     "rtf": summarize_rtf,
 }
 
@@ -922,6 +996,17 @@ def tables(summary: dict) -> list[Table]:
             return f"{s['falls']} falls / {s['trials']}, bottom {_fmt(s['bottom_height_mean'])} m"
 
         table("4. squats", [("squat-rise", squat(nominal), squat(dr))])
+    if "floor-reach" in summary:
+        nominal, dr = both("floor-reach")
+
+        def reach(s: dict) -> str:
+            if not s or "trials" not in s:
+                return "-"
+            return (
+                f"{s['falls']} falls / {s['trials']}, hands down to {_fmt(s['hand_bottom_mean'])} m"
+            )
+
+        table("4b. floor reach (hip hinge)", [("hinge-rise", reach(nominal), reach(dr))])
     if "rtf" in summary:
         nominal, dr = both("rtf")
 

@@ -127,6 +127,15 @@ def test_builtin_programs_are_valid_and_walk_square_closes(hold):
     assert builtin_program("carry-box").pedestal == carry_pedestal()
 
 
+def test_floor_reach_program_is_valid_for_the_controller():
+    from wbc.model_based import ModelBasedWBC
+
+    limits = ModelBasedWBC(load_robot("g1")).limits
+    program = wbc_bench.floor_reach_program(0.7566, 2).validate(limits)
+    reaches = [s for s in program.segments if s.label == "reach"]
+    assert len(reaches) == 2 and reaches[0].base_pitch == wbc_bench.HINGE_PITCH
+
+
 def test_box_squeeze_hands():
     hands = box_squeeze_hands(0.35, forward=0.32, height=0.1)
     assert hands["left"] == pytest.approx((0.32, 0.135, 0.1))  # 4 cm inside the 0.175 m face
