@@ -21,15 +21,17 @@ from skills.base import Observation
 class GripConfig:
     """Hand placement (m) for holding a box; defaults for the G1."""
 
-    squeeze: float = 0.07
-    """hands commanded this far inside the box's faces (measured: 3 kg holds through turns)."""
+    squeeze: float = 0.048
+    """hand points commanded this far inside the box's faces: the palms as far in as
+    0.07 m put them when only the wrists collided (measured: 3 kg held through turns)."""
     open_margin: float = 0.06
     # in a hip hinge the arms hang from shoulders above the box: wider, so that the
     # elbows and wrists clear its top edges on the way down
     hinge_open_margin: float = 0.11
     """hands this far outside the faces while reaching around a box."""
-    palm_offset: float = 0.023
-    """hand point behind the palm surface."""
+    palm_offset: float = 0.045
+    """hand point behind the palm surface (G1 rubber hand: its mesh reaches 0.045 m
+    inwards of the hand point and 0.022 m outwards)."""
     carry_forward: float = 0.40
     """hand distance ahead of the pelvis while carrying (drawn in closer, a box taken
     from a stack swung out of the palms in the measured runs)."""

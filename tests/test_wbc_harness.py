@@ -138,8 +138,8 @@ def test_floor_reach_program_is_valid_for_the_controller():
 
 def test_box_squeeze_hands():
     hands = box_squeeze_hands(0.35, forward=0.32, height=0.1)
-    assert hands["left"] == pytest.approx((0.32, 0.135, 0.1))  # 4 cm inside the 0.175 m face
-    assert hands["right"] == pytest.approx((0.32, -0.135, 0.1))
+    assert hands["left"] == pytest.approx((0.32, 0.157, 0.1))  # 1.8 cm inside the 0.175 m face
+    assert hands["right"] == pytest.approx((0.32, -0.157, 0.1))
     assert box_squeeze_hands(0.3, 0.3, 0.0, squeeze=-0.05)["left"][1] == pytest.approx(0.2)
 
 

@@ -60,15 +60,12 @@ CARRY_BOX_MASS = 3.0  # kg, the heaviest Hanoi box
 # front (0.08 m), clear of it while walking.
 HAND_FORWARD = 0.32  # m
 HAND_HEIGHT = 0.10  # m above the pelvis origin
-# The hands close on the box this far inside its faces.  The hand point is the
-# centre of the G1's rubber-paddle hand, ~2.3 cm behind its palm surface, so the
-# hand is driven ~4.3 cm into the box: with the arms' stiffness (shoulder kp
-# 100 N·m/rad at ~0.35 m) that is ~30 N per hand, against the ~15 N that
-# friction (mu = 1.0 hand/box, MuJoCo takes the larger coefficient) needs
-# for 3 kg.
-# Measured with the model-based WBC (servo-tracked hand IK): at 0.02 m the 3 kg box
-# slipped out while turning in place; at 0.04 m it held through the turn.
-SQUEEZE = 0.04  # m
+# The hands close on the box this far inside its faces.  The hand point is 4.5 cm
+# behind the palm surface of the G1's (solid) rubber hand, so the palm is driven
+# ~2.7 cm into the box, as far as with the 0.04 m this was when only the wrists
+# collided (2.3 cm behind their surface).  Measured on the carry course (5 seeds,
+# nominal): 0.018 m walks 4.7 m on average before falling, 0.04 m 1.6 m.
+SQUEEZE = 0.018  # m
 GRASP_HEIGHT = 0.68  # m, pelvis height while the hands close on the box
 PRE_GRASP_OPENING = 0.05  # m, hands this far outside the box faces before closing
 
