@@ -35,8 +35,10 @@ class GripConfig:
     carry_forward: float = 0.40
     """hand distance ahead of the pelvis while carrying (drawn in closer, a box taken
     from a stack swung out of the palms in the measured runs)."""
-    carry_height: float = 0.12
-    """hand height above the pelvis while carrying."""
+    carry_height: float = 0.20
+    """hand height above the pelvis while carrying (measured on stack-top pickups, truth
+    and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
+    lower, the box tilted in the grip and rested on the box below)."""
     lost_debounce: float = 0.2
     """s the hands must stay closed before the box counts as lost."""
 
