@@ -364,19 +364,13 @@ def ray_runner(address: str):
             else:
                 ray.init(address=address, log_to_driver=False)
         remote = ray.remote(run_one)
-        task = progress.add_task("episodes", total=len(items) + len(serial))
-        pending = {remote.remote(item, settings): item for item in [*items, *serial]}
-        records = []
+        done = trials.Finished(log, progress, len(items) + len(serial), status)
+        pending = [remote.remote(item, settings) for item in [*items, *serial]]
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            ready, pending = ray.wait(pending, num_returns=1)
             for ref in ready:
-                pending.pop(ref)
-                record = ray.get(ref)
-                log.append(record)
-                records.append(record)
-                label = status(records) if status else record["key"]
-                progress.update(task, advance=1, description=label)
-        return records
+                done(ray.get(ref))
+        return done.records
 
     return run
 

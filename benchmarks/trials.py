@@ -167,6 +167,25 @@ def importable(function: Callable) -> Callable:
     return getattr(importlib.import_module(spec.name), function.__qualname__)
 
 
+class Finished:
+    """Collects finished trial records: logs each, advances the progress bar, labels it.
+
+    ``status(records so far)`` (default: the last key) is the label.  Shared by
+    :func:`run_all` and by other runners (e.g. a cluster's).
+    """
+
+    def __init__(self, log: TrialLog, progress, total: int, status=None):
+        self.log, self.progress, self.status = log, progress, status
+        self.records: list[dict] = []
+        self.task = progress.add_task("trials", total=total)
+
+    def __call__(self, record: dict) -> None:
+        self.log.append(record)
+        self.records.append(record)
+        label = self.status(self.records) if self.status is not None else record["key"]
+        self.progress.update(self.task, advance=1, description=label)
+
+
 def run_all(
     trials: Sequence,
     settings,
@@ -183,14 +202,7 @@ def run_all(
     finishes.  ``status(records so far)`` (default: the last key) labels the
     progress bar.  Returns the records in the order they finished.
     """
-    records = []
-    task = progress.add_task("trials", total=len(trials) + len(serial))
-
-    def done(record: dict) -> None:
-        log.append(record)
-        records.append(record)
-        label = status(records) if status is not None else record["key"]
-        progress.update(task, advance=1, description=label)
+    done = Finished(log, progress, len(trials) + len(serial), status)
 
     if workers > 1 and len(trials) > 1:
         worker = importable(run_one)
@@ -204,7 +216,7 @@ def run_all(
             done(run_one(trial, settings))
     for trial in serial:
         done(run_one(trial, settings))
-    return records
+    return done.records
 
 
 @dataclass

@@ -766,40 +766,39 @@ def summarize_carry(records: list[dict]) -> dict:
     }
 
 
-def summarize_squat(records: list[dict]) -> dict:
-    rows = _valid(records)
-    if not rows:
-        return {}
-    bottoms = [h for r in rows for h in r["bottom_heights"]]
+def _summarize_reps(rows: list[dict], key: str, name: str) -> tuple[dict, list[float]]:
+    """Falls and reps of a repeated down-and-up program; ``key`` holds each rep's lowest
+    height, summarized as ``<name>_mean`` and ``<name>_worst``."""
+    lows = [h for r in rows for h in r[key]]
     falls = sum(r["fell"] for r in rows)
     return {
         "trials": len(rows),
         "falls": falls,
         "fall_rate": rate(falls, len(rows)),
         "reps_done_mean": float(np.mean([r["reps_done"] for r in rows])),
-        "bottom_height_mean": float(np.mean(bottoms)) if bottoms else None,
-        "bottom_height_worst": max(bottoms) if bottoms else None,
-        "squats": len(bottoms),
-        "squats_reaching_depth": sum(h <= SQUAT_HEIGHT + SQUAT_REACHED for h in bottoms),
-    }
+        f"{name}_mean": float(np.mean(lows)) if lows else None,
+        f"{name}_worst": max(lows) if lows else None,
+    }, lows
+
+
+def summarize_squat(records: list[dict]) -> dict:
+    rows = _valid(records)
+    if not rows:
+        return {}
+    out, bottoms = _summarize_reps(rows, "bottom_heights", "bottom_height")
+    out["squats"] = len(bottoms)
+    out["squats_reaching_depth"] = sum(h <= SQUAT_HEIGHT + SQUAT_REACHED for h in bottoms)
+    return out
 
 
 def summarize_floor_reach(records: list[dict]) -> dict:
     rows = _valid(records)
     if not rows:
         return {}
-    bottoms = [h for r in rows for h in r["hand_bottoms"]]
-    falls = sum(r["fell"] for r in rows)
-    return {
-        "trials": len(rows),
-        "falls": falls,
-        "fall_rate": rate(falls, len(rows)),
-        "reps_done_mean": float(np.mean([r["reps_done"] for r in rows])),
-        "hand_bottom_mean": float(np.mean(bottoms)) if bottoms else None,
-        "hand_bottom_worst": max(bottoms) if bottoms else None,
-        "reaches": len(bottoms),
-        "reaches_below_box_top": sum(h < FLOOR_BOX_TOP for h in bottoms),
-    }
+    out, bottoms = _summarize_reps(rows, "hand_bottoms", "hand_bottom")
+    out["reaches"] = len(bottoms)
+    out["reaches_below_box_top"] = sum(h < FLOOR_BOX_TOP for h in bottoms)
+    return out
 
 
 def summarize_rtf(records: list[dict]) -> dict:

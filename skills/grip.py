@@ -25,10 +25,10 @@ class GripConfig:
     """hand points commanded this far inside the box's faces: the palms as far in as
     0.07 m put them when only the wrists collided (measured: 3 kg held through turns)."""
     open_margin: float = 0.06
-    # in a hip hinge the arms hang from shoulders above the box: wider, so that the
-    # elbows and wrists clear its top edges on the way down
-    hinge_open_margin: float = 0.11
     """hands this far outside the faces while reaching around a box."""
+    hinge_open_margin: float = 0.11
+    """the same in a hip hinge: the arms hang from shoulders above the box, and wider the
+    elbows and wrists clear its top edges on the way down."""
     palm_offset: float = 0.045
     """hand point behind the palm surface (G1 rubber hand: its mesh reaches 0.045 m
     inwards of the hand point and 0.022 m outwards)."""

@@ -245,8 +245,7 @@ class Pickup(ManipulationSkill):
         hands = {}
         for side in carry:
             (x0, y0, z0), (x1, y1, z1) = grip_now[side], carry[side]
-            # The hands keep their height in the world while the pelvis rises under them
-            # (and while the box is drawn in over the stack it came from).
+            # The hands keep their height in the world while the pelvis rises under them.
             z = max(z0 - rise * (self.body.nominal_height - start.base_height), z1)
             hands[side] = (x0 + draw * (x1 - x0), y0 + draw * (y1 - y0), z)
         height = start.base_height + rise * (self.body.nominal_height - start.base_height)
