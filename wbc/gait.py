@@ -35,7 +35,7 @@ class GaitConfig:
     start_shift: float = 0.40  # weight shift before the first step
     step_width: float = 0.24  # m between sole centres
     min_width: float = 0.17
-    swing_height: float = 0.07
+    swing_height: float = 0.04
     max_stride: float = 0.30  # m of body travel per step
     max_turn: float = 0.55  # rad per step
     # share of the predicted DCM error at touchdown added to a step; measured on 6 seeds of

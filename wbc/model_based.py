@@ -72,10 +72,14 @@ class WBCConfig:
     hand_force_max: float = 80.0  # N
     hand_force_joints: int = 4  # proximal arm joints (shoulder, elbow) that exert it; the
     # wrists only hold their servo targets, so the force does not twist the palms
-    # estimate what the hands carry from the arm torques; measured: needed to walk with a
-    # 3 kg box (the quick carry course falls 4/4 without it), but it reads a 2.4 kg box as
-    # 3.3-4.4 kg while squeezed, and squatting 10 cm with the box then falls (see docs/wbc.md)
-    load_estimation: bool = True
+    # estimate what the hands carry from the arm torques and model it as point masses at
+    # the hands.  Off: the CoM integral takes up the load's CoM shift instead.  Measured
+    # with the 4 cm swing height: the carry course (3 kg box, nominal) walks 9.0 m off and
+    # 5.3 m on; stepping in place with a 2.4 kg box just picked off a stack falls within
+    # 3 s on (in the CoM, the load's point masses jerk with the compliant arms and the
+    # box pivoting in the palms) and stands off; GoTo-with-box on seeds 0-9 of the skill
+    # benchmark fell 9 times on, 4 off
+    load_estimation: bool = False
     # torso pitch beyond this is taken by the pelvis (a hip hinge): the waist alone cannot
     # bend the G1 far enough to reach a box on the floor
     waist_pitch_share: float = 0.45

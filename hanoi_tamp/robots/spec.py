@@ -95,6 +95,13 @@ class RobotSpec(BaseModel):
         description="visual-only meshes of the MJCF that the scene makes collide (real hands "
         "a model leaves out of contact)",
     )
+    contact_torsional_friction: float | None = Field(
+        None,
+        ge=0.0,
+        description="torsional friction (m) of the contact meshes: a rubber palm touches a "
+        "face over a patch, which resists turning about the contact normal; MuJoCo's point "
+        "contact needs it stated (about 2/3 of the patch radius times the sliding friction)",
+    )
     camera: CameraSpec
     standing_pose: dict[str, float] = Field(description="joint angles, rad; others 0")
     nominal_base_height: float = Field(description="pelvis height in the standing pose, m")

@@ -264,6 +264,9 @@ def _enable_contact_meshes(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     for geom in spec.geoms:
         if geom.meshname in wanted:
             geom.contype, geom.conaffinity = 1, 1
+            if robot.contact_torsional_friction is not None:
+                # MuJoCo mixes friction by the maximum, so the palm's wins over a box's.
+                geom.friction[1] = robot.contact_torsional_friction
             found.add(geom.meshname)
     missing = wanted - found
     if missing:

@@ -226,6 +226,7 @@ feet:
 contact_meshes:
 - left_rubber_hand
 - right_rubber_hand
+contact_torsional_friction: 0.03
 hands:
   left:
     body: left_wrist_yaw_link
@@ -281,6 +282,8 @@ sources:
     spheres
   contact_meshes: the Menagerie model's rubber hands are visual only; the real robot's hands are solid, and
     with them the grip on a box is the palms', not the wrists'
+  contact_torsional_friction: the rubber palm meets a box face over a patch ~4-5 cm across (friction ~1);
+    2/3 x 0.045 m x 1 = 0.03 m
   feet: sole centre of the four foot contact spheres, 3.5 cm ahead of and below the ankle site
   fall: pelvis below 0.45 m (standing 0.757, deepest squat ~0.54) or tilted beyond 1.45 rad (reaching
     a floor box hinges the pelvis forward ~1.25 rad); any link but the feet and hands on the floor also counts
