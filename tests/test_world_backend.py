@@ -228,6 +228,27 @@ def test_the_g1_hands_are_solid_and_only_feet_and_hands_may_touch_the_floor():
     assert "pelvis" in names
 
 
+def test_rubber_palms_get_the_specs_torsional_friction():
+    robot = load_robot("g1")
+    for value in (robot.contact_torsional_friction, 0.011):
+        model, index = build_scene(
+            sample_instance(0), robot.model_copy(update={"contact_torsional_friction": value})
+        )
+        meshes = {
+            g: model.mesh(model.geom_dataid[g]).name
+            for g in index.robot_geoms
+            if model.geom_dataid[g] >= 0
+        }
+        palms = [g for g, name in meshes.items() if name in robot.contact_meshes]
+        assert len(palms) == 2
+        assert all(model.geom_friction[g, 1] == pytest.approx(value) for g in palms)
+        # Everything else keeps the MJCF's (small) torsional friction.
+        others = [g for g in index.robot_geoms if g not in palms]
+        assert all(model.geom_friction[g, 1] < 0.01 for g in others)
+    with pytest.raises(ValueError, match="contact_torsional_friction"):
+        robot.model_validate(robot.model_dump() | {"contact_torsional_friction": -0.1})
+
+
 def test_an_unknown_contact_mesh_is_refused():
     robot = load_robot("g1").model_copy(update={"contact_meshes": ["left_paw"]})
     with pytest.raises(BadInputError, match=r"contact_meshes \['left_paw'\] are not meshes"):
