@@ -822,6 +822,8 @@ def main(argv: list[str] | None = None) -> int:
     settings = Settings(robot=args.robot)
     n_trials = options.trials
 
+    # Before the run: files edited while it runs were not what the workers loaded.
+    header = trials.provenance("skills", "benchmarks.skill_bench", argv, git=True)
     console = Console(width=max(Console().width, 140))
     run = trials.run_resumable(
         make_trials(options.scenarios, n_trials, options.dr_settings, args.seed),
@@ -833,7 +835,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     summary = summarize(run.records)
     result = {
-        **trials.provenance("skills", "benchmarks.skill_bench", argv, git=True),
+        **header,
         "settings": asdict(settings)
         | {
             "trials": n_trials,

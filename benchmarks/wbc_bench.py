@@ -1045,6 +1045,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
 
+    # Before the run: files edited while it runs were not what the workers loaded.
+    header = trials.provenance("wbc", "benchmarks.wbc_bench", argv, git=True)
     console = Console(width=max(Console().width, 120))
     run = trials.run_resumable(
         make_trials(options.scenarios, options.trials, options.dr_settings),
@@ -1057,7 +1059,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     summary = summarize(run.records)
     result = {
-        **trials.provenance("wbc", "benchmarks.wbc_bench", argv),
+        **header,
         "settings": asdict(settings)
         | {
             "trials": options.trials,

@@ -199,6 +199,7 @@ def test_main_summarizes_a_finished_log_without_running(tmp_path):
     assert sb.main([*argv, "--out-dir", str(out_dir)]) == 0
     result = json.loads(out.read_text())
     assert result["trials_run"] == 0 and result["trials_reused"] == 2
+    assert set(result["git"]) == {"commit", "modified"}
     assert result["summary"]["goto"]["dr"]["goto"]["success"] == 1.0
     assert result["ranges"]["box_edge_m"] == [0.2, 0.4]
     assert result["settings"]["seeds"].startswith("0..1")

@@ -369,6 +369,7 @@ def test_bench_quick_runs_writes_json_and_resumes(tmp_path):
     squat = first["summary"]["squat"]["nominal"]
     assert squat["trials"] == 1 and squat["falls"] == 0 and squat["errors"] == 0
     assert first["trials_run"] == 1 and first["criteria"]["falls_and_drops_nominal"]["pass"]
+    assert set(first["git"]) == {"commit", "modified"}  # which code the numbers came from
     log = tmp_path / "trials" / "trials.jsonl"
     assert len(log.read_text().splitlines()) == 1
     with log.open("a") as f:
