@@ -76,8 +76,8 @@ class WBCConfig:
     # the hands.  Off: the CoM integral takes up the load's CoM shift instead.  Measured
     # with the 4 cm swing height: the carry course (3 kg box, nominal) walks 9.0 m off and
     # 5.3 m on; stepping in place with a 2.4 kg box just picked off a stack falls within
-    # 3 s on (in the CoM, the load's point masses jerk with the compliant arms and the
-    # box pivoting in the palms) and stands off; GoTo-with-box on seeds 0-9 of the skill
+    # 3 s on (also with the masses only in the CoM, only in the gravity terms, or split
+    # equally between the hands) and stands off; GoTo-with-box on seeds 0-9 of the skill
     # benchmark fell 9 times on, 4 off
     load_estimation: bool = False
     # torso pitch beyond this is taken by the pelvis (a hip hinge): the waist alone cannot
