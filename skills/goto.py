@@ -81,6 +81,10 @@ CARRY_CONFIG = GoToConfig(
 )
 
 
+# The short walks Pickup makes to square up to a box it sees: fine steps to 3 cm.
+APPROACH_CONFIG = GoToConfig(tolerance_pos=0.03)
+
+
 @dataclass
 class _Leg:
     """What the walk is doing now."""

@@ -49,9 +49,9 @@ def squeeze_hands(width: float, forward: float, height: float, inset: float) -> 
     return {"left": (forward, side, height), "right": (forward, -side, height)}
 
 
-def open_margin(grip: GripConfig, hinged: bool) -> float:
-    """How far outside the box's faces the open hands go."""
-    return grip.hinge_open_margin if hinged else grip.open_margin
+def open_margin(grip: GripConfig, hinged: bool = False, lowering: bool = False) -> float:
+    """How far outside the box's faces the open hands go (``lowering``: on the way down)."""
+    return grip.hinge_open_margin if hinged or lowering else grip.open_margin
 
 
 def hold_hands(width: float, grip: GripConfig) -> dict:

@@ -21,6 +21,9 @@ class ManipulationSkill(Skill):
     """Base of Pickup and Place (see the module docstring)."""
 
     first_phase = "plan"
+    # False: an approach that stops short of its tolerance is not a failure; the planning
+    # phase measures again and decides whether the target is within the hands' range.
+    approach_must_arrive = True
 
     def __init__(
         self,
@@ -57,7 +60,7 @@ class ManipulationSkill(Skill):
         directive = self.approach.step(obs)
         outcome = self.approach.status
         if outcome.done:
-            if outcome.status.value == "failure":
+            if outcome.status.value == "failure" and self.approach_must_arrive:
                 self.fail(f"approach failed: {outcome.reason}")
             else:
                 self._enter(self.first_phase, obs)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 from skills.base import Observation
 from skills.body import G1_BODY, BodyGeometry
-from skills.goto import GoTo, GoToConfig, GoToParams
+from skills.goto import APPROACH_CONFIG, GoTo, GoToConfig, GoToParams
 from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands, open_margin
 from skills.manipulation import ManipulationSkill
 from skills.reach import (
@@ -26,7 +26,7 @@ from skills.reach import (
     hand_targets,
     posture_for,
 )
-from skills.standoff import standoff_distance
+from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive
 
 
@@ -41,6 +41,11 @@ class PickupConfig:
     width_slack: float = 0.015  # m of perception noise on a box as wide as the hands take
     lateral_slack: float = 0.08  # m of sideways box offset the hands make up
     forward_slack: float = 0.06  # m closer than the standoff distance the hands make up
+    # m further than the standoff distance the box may be before the robot steps in: the
+    # pelvis moves back ~8 cm into the squat, and a box gripped at arm's length slips out
+    # (measured after GoTo, which stops 4-8 cm short: squeezed 51-53 cm ahead, slipped 2/2;
+    # 44-50 cm ahead, held 6/6)
+    forward_tolerance: float = 0.02
     reach_margin: float = 0.02  # m short of the hands' reach the box must be at the start
     perception_wait: float = 4.0  # s to wait for a fresh detection of the box
     look_down_after: float = 1.0  # s without a fresh detection before looking down
@@ -66,6 +71,7 @@ class Pickup(ManipulationSkill):
 
     name = "pickup"
     first_phase = "perceive"
+    approach_must_arrive = False
 
     def __init__(
         self,
@@ -74,7 +80,7 @@ class Pickup(ManipulationSkill):
         body: BodyGeometry = G1_BODY,
         goto: GoToConfig | None = None,
     ):
-        super().__init__(config or PickupConfig(), grip, body, goto or GoToConfig())
+        super().__init__(config or PickupConfig(), grip, body, goto or APPROACH_CONFIG)
         self.box = ""
         self.grasp: BoxGrasp | None = None
         self.start_z = 0.0
@@ -125,7 +131,7 @@ class Pickup(ManipulationSkill):
         grasp = box_grasp(obs, self.box)
         if abs(grasp.yaw) > cfg.max_yaw and self.approach is None:
             # Turned (knocked, or a stack at an angle): step round to face it square-on.
-            self._start_approach(obs, grasp, standoff_distance(grasp.depth, self.body))
+            self._start_approach(obs, grasp, self._standoff(obs, grasp, floor=False))
             return Directive(stand=True)
         if abs(grasp.yaw) > cfg.max_yaw:
             self.fail(
@@ -146,20 +152,28 @@ class Pickup(ManipulationSkill):
             self.fail(f"target unreachable: {error}")
             return Directive(stand=True)
         self.grasp = grasp
-        distance = standoff_distance(grasp.depth, self.body, floor=self.posture.hinged)
+        distance = self._standoff(obs, grasp, floor=self.posture.hinged)
         if self.posture.hinged and abs(grasp.yaw) > cfg.max_yaw_floor and self.approach is None:
             self._start_approach(obs, grasp, distance)
             return Directive(stand=True)
-        # The stack below may hold the robot further back than this box's own standoff:
-        # anything up to what the hands reach (less the pelvis's drift back) will do.
+        # First step in to the standoff distance; after that approach (or a stack below
+        # that holds the robot back), anything the hands reach will do.
         too_close = grasp.centre[0] < distance - cfg.forward_slack
-        too_far = grasp.centre[0] > self.posture.reach_from_standing() - cfg.reach_margin
+        reach = self.posture.reach_from_standing() - cfg.reach_margin
+        too_far = grasp.centre[0] > reach or (
+            self.approach is None and grasp.centre[0] > distance + cfg.forward_tolerance
+        )
         if abs(grasp.centre[1]) > cfg.lateral_slack or too_close or too_far:
             self._start_approach(obs, grasp, distance)
             return Directive(stand=True)
         self.start_z = float(grasp.centre[2])
         self._enter("lower", obs)
         return self._phase_lower(obs)
+
+    def _standoff(self, obs: Observation, grasp: BoxGrasp, floor: bool) -> float:
+        """Pelvis-to-box distance to stand at: the stack's widest box keeps the knees off."""
+        below = stack_depth(obs, tuple(obs.boxes[self.box].pos[:2]), exclude=self.box)
+        return standoff_distance(max(grasp.depth, below), self.body, floor=floor)
 
     def _start_approach(self, obs: Observation, grasp: BoxGrasp, distance: float) -> None:
         if self.approach is not None:
@@ -180,7 +194,7 @@ class Pickup(ManipulationSkill):
         cfg, posture, grasp = self.config, self.posture, self.grasp
         # Hands open beside the near half of the box first, so they never come down on it.
         near = grasp.centre[0] - grasp.depth / 4
-        margin = open_margin(self.grip, posture.hinged)
+        margin = open_margin(self.grip, lowering=True)
         hands = hand_targets(grasp, posture, self.grip, -margin, forward=near)
         if self._in_phase(obs) > cfg.lower_time:
             self._enter("reach", obs)

@@ -21,7 +21,7 @@ from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
 from skills.grip import GripConfig, hold_hands, open_margin, squeeze_hands
 from skills.manipulation import ManipulationSkill
 from skills.reach import ReachError, posture_for
-from skills.standoff import standoff_distance
+from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive
 
 Pose = tuple[float, float, float]
@@ -141,7 +141,8 @@ class Place(ManipulationSkill):
             return self.hold_directive(obs)
         centre, _ = self._target_in_base(obs)
         floor = self.posture.hinged
-        distance = standoff_distance(float(self.size[0]), self.body, floor=floor)
+        depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
+        distance = standoff_distance(depth, self.body, floor=floor)
         too_close = centre[0] < distance - cfg.forward_slack
         too_far = centre[0] > self.posture.reach_from_standing() - cfg.reach_margin
         if abs(centre[1]) > cfg.lateral_slack or too_close or too_far:

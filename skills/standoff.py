@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from skills.base import wrap_angle
+from skills.base import Observation, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
 
 TOE_CLEARANCE = (
@@ -28,6 +28,24 @@ def standoff_distance(box_depth: float, body: BodyGeometry = G1_BODY, floor: boo
     low, high = body.hand_forward
     clearance = FLOOR_TOE_CLEARANCE if floor else TOE_CLEARANCE
     return min(max(box_depth / 2 + body.toe_reach + clearance, low), high)
+
+
+def stack_depth(
+    obs: Observation, xy: tuple[float, float], exclude: str | None = None, radius: float = 0.2
+) -> float:
+    """Depth along the robot's heading of the deepest perceived box standing at ``xy``.
+
+    The stack's widest box, not the one handled, decides how close the knees may come:
+    a box's footprint, turned by its yaw relative to the heading, projected onto the heading.
+    ``exclude`` is the box being handled (or held); 0.0 when no other box is there.
+    """
+    depth = 0.0
+    for name, box in obs.boxes.items():
+        if name == exclude or math.dist(box.pos[:2], xy) > radius:
+            continue
+        rel = box.yaw - obs.base_pose[2]
+        depth = max(depth, abs(math.cos(rel)) * box.size[0] + abs(math.sin(rel)) * box.size[1])
+    return float(depth)
 
 
 def approach_yaw(

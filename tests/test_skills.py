@@ -15,7 +15,7 @@ from skills.pickup import Pickup, PickupParams
 from skills.place import Place, PlaceParams
 from skills.reach import ReachError, box_grasp, hand_targets, posture_for
 from skills.routing import plan_route, route_clearance
-from skills.standoff import approach_yaw, standoff_distance, standoff_pose
+from skills.standoff import approach_yaw, stack_depth, standoff_distance, standoff_pose
 from wbc.controller import Diagnostics
 from wbc.signals import Proprioception
 
@@ -177,6 +177,45 @@ def test_pickup_steps_round_a_turned_box_then_takes_it_square_on():
             break
     assert pickup.phase == "lower", pickup.status.reason
     assert abs(robot.pose[2] - 0.5) < math.radians(5)
+
+
+def _pickup_until_lowering(boxes: dict, target: str = "b1") -> tuple[Pickup, KinematicRobot]:
+    """Pickup on the kinematic stand-in, the boxes perceived where they are, until it lowers."""
+    robot, pickup = KinematicRobot(), Pickup()
+    obs = _obs(boxes=dict(boxes))
+    pickup.start(obs, PickupParams(target))
+    for _ in range(3000):
+        obs = robot.tick(pickup.step(obs))
+        obs.boxes.update(boxes)
+        if pickup.phase == "lower" or pickup.status.done:
+            break
+    assert pickup.phase == "lower", pickup.status.reason
+    return pickup, robot
+
+
+def test_pickup_steps_in_to_a_box_beyond_its_standoff():
+    # GoTo stops a few cm short; gripped from there the box is at arm's length.
+    box = BoxObservation("b1", np.array([0.45, 0.0, 0.78]), 0.0, np.full(3, 0.28))
+    pickup, robot = _pickup_until_lowering({"b1": box})
+    assert pickup.approach is not None
+    assert abs(0.45 - robot.pose[0] - standoff_distance(0.28)) < 0.03
+
+
+def test_pickup_stands_off_the_widest_box_of_the_stack():
+    top = BoxObservation("b1", np.array([0.5, 0.0, 0.66]), 0.0, np.full(3, 0.24))
+    bottom = BoxObservation("b3", np.array([0.5, 0.0, 0.18]), 0.0, np.full(3, 0.36))
+    _, robot = _pickup_until_lowering({"b1": top, "b3": bottom})
+    assert 0.5 - robot.pose[0] > standoff_distance(0.36) - 0.03
+    assert standoff_distance(0.36) > standoff_distance(0.24) + 0.05
+
+
+def test_stack_depth_projects_turned_boxes_and_skips_the_handled_one():
+    turned = BoxObservation("b3", np.array([1.0, 0.0, 0.18]), math.pi / 4, np.full(3, 0.3))
+    top = BoxObservation("b1", np.array([1.0, 0.02, 0.5]), 0.0, np.full(3, 0.5))
+    away = BoxObservation("b2", np.array([2.0, 0.0, 0.18]), 0.0, np.full(3, 0.6))
+    obs = _obs(boxes={"b1": top, "b2": away, "b3": turned})
+    assert stack_depth(obs, (1.0, 0.0), exclude="b1") == pytest.approx(0.3 * math.sqrt(2))
+    assert stack_depth(obs, (3.0, 0.0)) == 0.0
 
 
 def test_place_on_the_floor_hinges_and_too_flat_a_box_is_unreachable():
