@@ -67,6 +67,15 @@ def hand_separation(obs: Observation) -> float:
     return float(np.asarray(hands["left"])[1] - np.asarray(hands["right"])[1])
 
 
+def hands_closed_on(obs: Observation, width: float, grip: GripConfig) -> bool:
+    """The hands are closer together than a box ``width`` wide between the palms allows.
+
+    The threshold is halfway between 'held' (width + 2 palm_offset) and 'gone'
+    (width - 2 squeeze).
+    """
+    return hand_separation(obs) < width + grip.palm_offset - grip.squeeze
+
+
 class LossDetector:
     """Debounced: the hands closed on nothing for ``grip.lost_debounce`` seconds."""
 
@@ -75,9 +84,7 @@ class LossDetector:
         self.closed_since: float | None = None
 
     def lost(self, obs: Observation, width: float) -> bool:
-        # Halfway between 'held' (width + 2 palm_offset) and 'gone' (width - 2 squeeze).
-        threshold = width + self.grip.palm_offset - self.grip.squeeze
-        if hand_separation(obs) < threshold:
+        if hands_closed_on(obs, width, self.grip):
             if self.closed_since is None:
                 self.closed_since = obs.time
             return obs.time - self.closed_since >= self.grip.lost_debounce

@@ -331,3 +331,29 @@ def test_size_order_is_by_footprint():
     state = symbolic_state_from_percept(percept).state
     assert state.boxes == ["tiny", "mid", "big"]
     assert state.towers["l1"] == ["big", "mid", "tiny"]
+
+
+def test_a_held_box_is_let_go_once_the_hands_close_on_nothing():
+    from types import SimpleNamespace
+
+    from hanoi_tamp.execution.session_world import SessionWorld
+
+    boxes = hanoi_boxes()
+    boxes["b1"] = box("b1", 0.4, 0.0, 0.95)  # last seen in the hands, in front of the robot
+    percept = Perception(NOISE_FREE, np.random.default_rng(0)).reset(truth_at(boxes=boxes))
+    width = float(percept.boxes["b1"].size[1])
+
+    def session(separation: float):
+        hands = {"left": (0.4, separation / 2, 0.2), "right": (0.4, -separation / 2, 0.2)}
+        observation = SimpleNamespace(diagnostics=SimpleNamespace(hands=hands))
+        backend = SimpleNamespace(instance=SimpleNamespace(robot_start=(0.0, 0.0, 0.0)))
+        return SimpleNamespace(
+            held_box="b1", percept=percept, observe=lambda: observation, backend=backend
+        )
+
+    holding = SessionWorld(session(width + 0.09))  # palms on the faces
+    assert holding.perceive().state.holding == "b1"
+    dropped = SessionWorld(session(width - 0.05))  # closed past where the faces were
+    with pytest.raises(PerceptionError, match="b1"):  # not held: where is it?
+        dropped.perceive()
+    assert dropped.session.held_box is None

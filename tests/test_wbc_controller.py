@@ -82,6 +82,26 @@ def test_hand_positions_are_obeyed_and_arms_return_when_masked(rig):
     assert np.abs(proprio.q[right] - backend.robot.standing_q[right]).max() < 0.1
 
 
+def test_a_held_arm_returns_its_redundant_joints_to_where_the_ik_held_them(rig):
+    # A box squeezed between the palms twists the wrists; an IK step taken from wherever
+    # the joints are now would leave them limp.  In the hand task's null space the step
+    # must go back to the held joint targets, without moving the hand.
+    backend, controller, proprio = rig
+    directive = Directive(hands={"left": (0.35, 0.18, 0.15), "right": (0.35, -0.18, 0.15)})
+    proprio = run(backend, controller, proprio, directive, 1.0)
+    assert set(controller.arm_hold) == {"left", "right"}
+    arm = np.array(controller._arm_side_indices["left"])
+    J = controller._hand_jacobian("left")[:3]
+    q = controller.robot.data.qpos[controller.robot.qpos_adr[arm]].copy()
+    twisted = q + np.linspace(-0.1, 0.1, len(arm))  # as if the load had turned the joints
+    step = controller._limb_ik(arm, J, np.zeros(3), hold=twisted) - q
+    Ja = J[:, controller.actuated[arm]]
+    assert np.linalg.norm(step) > 0.05  # not limp: it moves back towards the hold
+    assert np.linalg.norm(Ja @ step) < 1e-3  # and the hand stays where it is
+    run(backend, controller, proprio, Directive(), 0.1)
+    assert controller.arm_hold == {}  # let go: nothing held any more
+
+
 def test_arm_joint_targets_are_obeyed(rig):
     backend, controller, proprio = rig
     joint = "left_elbow_joint"

@@ -203,6 +203,9 @@ class ModelBasedWBC(WholeBodyController):
         self.velocity_ref = np.zeros(3)
         self.arm_ref = self.nominal_q.copy()
         self.hand_ref: dict[str, np.ndarray] = {}
+        # Joint targets of each hand-held arm's last tick: the IK keeps the arm's redundant
+        # directions (elbow swivel, wrists) there instead of where the load pushed them.
+        self.arm_hold: dict[str, np.ndarray] = {}
         self.com_integral = np.zeros(2)
         self._dcm_error = np.zeros(2)
         self._last_qdd: np.ndarray | None = None
@@ -249,6 +252,7 @@ class ModelBasedWBC(WholeBodyController):
         for side in list(self.hand_ref):
             if side not in directive.hands:
                 del self.hand_ref[side]
+                self.arm_hold.pop(side, None)
 
     def _heading_rotation(self) -> np.ndarray:
         c, s = np.cos(self.heading), np.sin(self.heading)
@@ -396,7 +400,11 @@ class ModelBasedWBC(WholeBodyController):
             # Hands move with the arms and the waist only; legs and base keep balancing.
             J = J_full * self._reach_mask
             arm = np.array(self._arm_side_indices[side])
-            hand_ik[side] = (arm, self._limb_ik(arm, J_full, goal - robot.hand_point(side)))
+            q_goal = self._limb_ik(
+                arm, J_full, goal - robot.hand_point(side), hold=self.arm_hold.get(side)
+            )
+            self.arm_hold[side] = q_goal
+            hand_ik[side] = (arm, q_goal)
             if cfg.hand_force:
                 force = cfg.hand_stiffness * (goal - robot.hand_point(side))
                 norm = np.linalg.norm(force)
@@ -528,11 +536,27 @@ class ModelBasedWBC(WholeBodyController):
             mass = float(np.clip(-wrench[2] / GRAVITY, 0.0, cfg.max_hand_load))
             self.hand_load[side] += alpha * (mass - self.hand_load[side])
 
-    def _limb_ik(self, joints: np.ndarray, jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
-        """One damped least-squares step: joint positions of ``joints`` that remove ``error``."""
+    def _limb_ik(
+        self,
+        joints: np.ndarray,
+        jacobian: np.ndarray,
+        error: np.ndarray,
+        hold: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """One damped least-squares step: joint positions of ``joints`` that remove ``error``.
+
+        ``hold``: joint positions the step returns to in the task's null space.  Without it
+        the redundant joints' targets are wherever they are now, which leaves them limp: a
+        held box twisted the G1's wrists by up to 80° over a 25 s carry and slipped out.
+        """
         J = jacobian[:, self.actuated[joints]]
-        step = np.linalg.solve(J.T @ J + 1e-4 * np.eye(len(joints)), J.T @ error)
-        return self.robot.data.qpos[self.robot.qpos_adr[joints]] + np.clip(step, -0.2, 0.2)
+        q = self.robot.data.qpos[self.robot.qpos_adr[joints]]
+        damped = J.T @ J + 1e-4 * np.eye(len(joints))
+        step = np.linalg.solve(damped, J.T @ error)
+        if hold is not None:
+            null = np.eye(len(joints)) - np.linalg.solve(damped, J.T) @ J
+            step += null @ (hold - q)
+        return q + np.clip(step, -0.2, 0.2)
 
     def _swing_leg_ik(self, side: str, J6: np.ndarray, gait, dt: float):
         """Joint targets that put the swing foot on its trajectory half a tick ahead."""

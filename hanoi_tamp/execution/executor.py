@@ -79,6 +79,7 @@ class ExecutionConfig:
     perception_wait: float = 3.0
     """How long to wait for a complete percept (every box seen and placed)."""
     replan_settle: float = 0.5
+    look_down_time: float = 2.0  # s of looking down at the feet before turning to look around
     """Standing still before re-perceiving for a replan, so boxes come to rest."""
     skill_timeouts: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_SKILL_TIMEOUTS))
     max_sim_time: float = 1800.0
@@ -212,6 +213,14 @@ class ExecutionContext:
 
     def look_around(self) -> WorldView | None:
         """Turn in place towards each place the world suggests until the view is complete."""
+        look_down = getattr(self.world, "look_down_directive", None)
+        if look_down is not None:
+            # A dropped box usually lies at the feet, below the camera's view.
+            for _ in range(int(round(self.config.look_down_time / 0.02))):
+                self.tick(look_down())
+            view, _ = self.try_perceive()
+            if view is not None:
+                return view
         targets = getattr(self.world, "look_targets", None)
         if targets is None or "goto" not in self.skills:
             return None

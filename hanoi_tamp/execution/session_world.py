@@ -3,7 +3,9 @@
 Perception goes through :func:`~hanoi_tamp.world.symbolic.symbolic_state_from_percept`;
 ground truth (true poses, monitor events) is read only for the trace's state
 samples and events.  Whether the robot still holds the box it grasped is
-judged from perception too: the box must be seen near the hands.
+judged from perception and proprioception: the box must be seen near the hands, and the
+hands must not have closed on nothing (a dropped box is often out of the camera's view, so
+its last detection still puts it in the hands).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from hanoi_tamp.world.symbolic import symbolic_state_from_percept
 
 HELD_MAX_DISTANCE = 0.8  # m, base to box centre (xy) for a box still in the hands
 HELD_MIN_BOTTOM = 0.2  # m, the held box's bottom face above the floor
+LOOK_DOWN_PITCH = 0.4  # rad of torso pitch to look at the floor in front of the feet
 
 
 class SessionWorld:
@@ -77,14 +80,24 @@ class SessionWorld:
         box = self.session.held_box
         if box is None or box not in percept.boxes:
             return None
+        from skills.grip import GripConfig, hands_closed_on
+
         belief = percept.boxes[box]
         x, y, _ = percept.base_pose_2d
         half_height = 0.5 * float(abs(quat_to_mat(belief.quat)[2]) @ belief.size)
         near = math.hypot(belief.pos[0] - x, belief.pos[1] - y) <= HELD_MAX_DISTANCE
-        if near and belief.pos[2] - half_height >= HELD_MIN_BOTTOM:
+        narrowest = float(min(belief.size[0], belief.size[1]))
+        closed = hands_closed_on(self.session.observe(), narrowest, GripConfig())
+        if near and belief.pos[2] - half_height >= HELD_MIN_BOTTOM and not closed:
             return box
         self.session.held_box = None  # seen away from the hands: it is no longer held
         return None
+
+    def look_down_directive(self):
+        """Stand with the torso (and its camera) pitched down, to see the floor at the feet."""
+        from wbc.directive import Directive
+
+        return Directive(stand=True, base_pitch=LOOK_DOWN_PITCH)
 
     def look_targets(self) -> list[tuple[float, float, float]]:
         """Poses that turn the robot, where it stands, towards each tower (from the prior map)."""
