@@ -27,8 +27,9 @@ class GripConfig:
     open_margin: float = 0.06
     """hands this far outside the faces while reaching around a box."""
     hinge_open_margin: float = 0.11
-    """the same in a hip hinge: the arms hang from shoulders above the box, and wider the
-    elbows and wrists clear its top edges on the way down."""
+    """the same in a hip hinge, and for any box on the way down to it: the arms come from
+    above the box, and wider the elbows and wrists clear its top edges (at 0.06 m a wrist
+    caught a stack's top box and pushed it off)."""
     palm_offset: float = 0.045
     """hand point behind the palm surface (G1 rubber hand: its mesh reaches 0.045 m
     inwards of the hand point and 0.022 m outwards)."""
@@ -49,9 +50,9 @@ def squeeze_hands(width: float, forward: float, height: float, inset: float) -> 
     return {"left": (forward, side, height), "right": (forward, -side, height)}
 
 
-def open_margin(grip: GripConfig, hinged: bool = False, lowering: bool = False) -> float:
-    """How far outside the box's faces the open hands go (``lowering``: on the way down)."""
-    return grip.hinge_open_margin if hinged or lowering else grip.open_margin
+def open_margin(grip: GripConfig, hinged: bool) -> float:
+    """How far outside the box's faces the open hands go."""
+    return grip.hinge_open_margin if hinged else grip.open_margin
 
 
 def hold_hands(width: float, grip: GripConfig) -> dict:

@@ -194,8 +194,7 @@ class Pickup(ManipulationSkill):
         cfg, posture, grasp = self.config, self.posture, self.grasp
         # Hands open beside the near half of the box first, so they never come down on it.
         near = grasp.centre[0] - grasp.depth / 4
-        margin = open_margin(self.grip, lowering=True)
-        hands = hand_targets(grasp, posture, self.grip, -margin, forward=near)
+        hands = hand_targets(grasp, posture, self.grip, -self.grip.hinge_open_margin, forward=near)
         if self._in_phase(obs) > cfg.lower_time:
             self._enter("reach", obs)
         return self._posture(obs, posture, hands)

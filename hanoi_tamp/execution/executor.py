@@ -79,8 +79,9 @@ class ExecutionConfig:
     perception_wait: float = 3.0
     """How long to wait for a complete percept (every box seen and placed)."""
     replan_settle: float = 0.5
-    look_down_time: float = 2.0  # s of looking down at the feet before turning to look around
     """Standing still before re-perceiving for a replan, so boxes come to rest."""
+    look_down_time: float = 2.0
+    """Looking down at the feet (a dropped box) before turning to look around."""
     skill_timeouts: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_SKILL_TIMEOUTS))
     max_sim_time: float = 1800.0
     sample_dt: float = 0.5
