@@ -20,7 +20,7 @@ import numpy as np
 
 from skills.base import Observation, Skill, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
-from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands
+from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands, palms_for
 from skills.routing import plan_route, route_clearance
 from wbc.directive import Directive
 
@@ -290,7 +290,8 @@ class GoToWithBox(GoTo):
         super()._start(obs, GoToParams(params.target))
 
     def arms(self, obs: Observation) -> dict:
-        return {"hands": hold_hands(self.box_width, self.grip)}
+        hands = hold_hands(self.box_width, self.grip)
+        return {"hands": hands, "palms": palms_for(hands, self.grip)}
 
     def check_hold(self, obs: Observation) -> str | None:
         if self.loss.lost(obs, self.box_width):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skills.base import Observation
+from wbc.directive import Directive
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,13 @@ class GripConfig:
     """hand height above the pelvis while carrying (measured on stack-top pickups, truth
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
     lower, the box tilted in the grip and rested on the box below)."""
+    palm_pitch: float | None = 1.2
+    """rad the hands' long axes point below horizontal whenever they reach for, hold or set
+    down a box (the controller's ``palms``; ``None`` leaves their orientation free).  Held
+    the same from the hip hinge to the carry, the palms stay flat on the box's side faces
+    and the box keeps its level between them (measured after 8 floor pickups: tilt 2-24°
+    at 1.2 rad, 7-40° at 0.9, 33-73° free; at 0.6 the forearms, not the palms, held the
+    box)."""
     lost_debounce: float = 0.2
     """s the hands must stay closed before the box counts as lost."""
 
@@ -53,6 +61,21 @@ def squeeze_hands(width: float, forward: float, height: float, inset: float) -> 
 def open_margin(grip: GripConfig, hinged: bool) -> float:
     """How far outside the box's faces the open hands go."""
     return grip.hinge_open_margin if hinged else grip.open_margin
+
+
+def palms_for(hands: dict, grip: GripConfig) -> tuple[float, float] | None:
+    """The directive's palm orientation for both-hand targets: the grip's pitch, the palms
+    facing each other along the line between the targets (a turned box's faces)."""
+    if grip.palm_pitch is None or set(hands) != {"left", "right"}:
+        return None
+    dx, dy = np.asarray(hands["left"][:2], float) - np.asarray(hands["right"][:2], float)
+    return (grip.palm_pitch, float(np.arctan2(-dx, dy)))
+
+
+def carry_directive(width: float, grip: GripConfig, **components) -> Directive:
+    """Standing or walking (``components``) with a box ``width`` wide held for carrying."""
+    hands = hold_hands(width, grip)
+    return Directive(hands=hands, palms=palms_for(hands, grip), **components)
 
 
 def hold_hands(width: float, grip: GripConfig) -> dict:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from skills.base import Observation, Skill
 from skills.body import BodyGeometry
 from skills.goto import GoTo, GoToConfig
-from skills.grip import GripConfig, LossDetector
+from skills.grip import GripConfig, LossDetector, palms_for
 from skills.reach import HandServo, Posture
 from wbc.directive import Directive
 
@@ -78,7 +78,13 @@ class ManipulationSkill(Skill):
             # and its knees push a box on the floor away (bending first tips it backwards).
             share = min(1.0, self._in_phase(obs) / (BEND_LEAD * bend_time(posture)))
             height = self.body.nominal_height + share * (height - self.body.nominal_height)
-        return Directive(stand=True, base_height=height, base_pitch=posture.base_pitch, hands=hands)
+        return Directive(
+            stand=True,
+            base_height=height,
+            base_pitch=posture.base_pitch,
+            hands=hands,
+            palms=palms_for(hands, self.grip),
+        )
 
 
 BEND_RATE = 0.6  # rad/s the controller pitches the torso at (WBCConfig.pitch_rate)

@@ -16,7 +16,15 @@ from dataclasses import dataclass, replace
 from skills.base import Observation
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import APPROACH_CONFIG, GoTo, GoToConfig, GoToParams
-from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands, open_margin
+from skills.grip import (
+    GripConfig,
+    LossDetector,
+    carry_directive,
+    hand_separation,
+    hold_hands,
+    open_margin,
+    palms_for,
+)
 from skills.manipulation import ManipulationSkill
 from skills.reach import (
     BoxGrasp,
@@ -93,7 +101,7 @@ class Pickup(ManipulationSkill):
 
     def hold_directive(self, obs: Observation) -> Directive:
         if self.status.status.value == "success" and self.grasp is not None:
-            return Directive(stand=True, hands=hold_hands(self.grasp.width, self.grip))
+            return carry_directive(self.grasp.width, self.grip, stand=True)
         if self.posture is not None and self.phase in ("squeeze", "lift"):
             # Failed holding on: put the hands down gently at the current height.
             return Directive(stand=True, base_height=self.posture.base_height)
@@ -267,4 +275,5 @@ class Pickup(ManipulationSkill):
             base_height=height,
             base_pitch=start.base_pitch * (1 - rise),
             hands=self.servo.command(obs, hands),
+            palms=palms_for(hands, self.grip),
         )

@@ -18,7 +18,7 @@ import numpy as np
 from skills.base import Observation, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
-from skills.grip import GripConfig, hold_hands, open_margin, squeeze_hands
+from skills.grip import GripConfig, carry_directive, open_margin, squeeze_hands
 from skills.manipulation import ManipulationSkill
 from skills.reach import ReachError, posture_for
 from skills.standoff import stack_depth, standoff_distance
@@ -37,6 +37,8 @@ class PlaceConfig:
     clearance: float = 0.04  # m between the box's bottom and the support while moving over
     release_gap: float = 0.005  # m above the support at release
     contact_lag: float = 0.015  # m the hands lag their height target once the box rests
+    max_drop: float = 0.04  # m the box may fall when the hands cannot go low enough
+    resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
     descend_time: float = 2.0  # s to set the box down
     release_time: float = 1.0  # s to open the hands
@@ -90,7 +92,7 @@ class Place(ManipulationSkill):
 
     def hold_directive(self, obs: Observation) -> Directive:
         if self.phase in ("plan", "approach", "lower", "descend"):
-            return Directive(stand=True, hands=hold_hands(self.width, self.grip))
+            return carry_directive(self.width, self.grip, stand=True)
         return Directive(stand=True)
 
     def _step(self, obs: Observation) -> Directive:
@@ -134,15 +136,25 @@ class Place(ManipulationSkill):
         else:
             self.support = params.support_height or 0.0
         centre_height = self.support + self.size[2] / 2 + cfg.release_gap
+        offset = self._grip_offset(obs)
         try:
-            self.posture = posture_for(centre_height, self.body, float(self.size[2]))
+            if offset is None:
+                self.posture = posture_for(centre_height, self.body, float(self.size[2]))
+            else:
+                # The hands go where the box, as it hangs in them, rests on the support;
+                # no lower than they reach (the box then drops the rest of the way).
+                hands = centre_height + offset
+                lowest = self.body.hinge_height + self.body.hinge_hand_low
+                if hands < lowest and hands > lowest - cfg.max_drop:
+                    hands = lowest
+                self.posture = posture_for(hands, self.body)
         except ReachError as error:
             self.fail(f"target unreachable: {error}")
             return self.hold_directive(obs)
         centre, _ = self._target_in_base(obs)
         floor = self.posture.hinged
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
-        distance = standoff_distance(depth, self.body, floor=floor)
+        distance = standoff_distance(depth, self.body, floor=floor, placing=True)
         too_close = centre[0] < distance - cfg.forward_slack
         too_far = centre[0] > self.posture.reach_from_standing() - cfg.reach_margin
         if abs(centre[1]) > cfg.lateral_slack or too_close or too_far:
@@ -153,6 +165,25 @@ class Place(ManipulationSkill):
             return self.hold_directive(obs)
         self._enter("lower", obs)
         return self._phase_lower(obs)
+
+    def _grip_offset(self, obs: Observation) -> float | None:
+        """How far above the held box's centre the hands are (m), from a fresh detection.
+
+        The box slides in the hands on the way up from a pickup (measured: up to 7 cm);
+        placing by where it was gripped would drive it into the support."""
+        box = obs.boxes.get(self.params.box)
+        hands = obs.diagnostics.hands
+        if box is None or box.age > self.config.fresh or set(hands) != {"left", "right"}:
+            return None
+        hand_z = obs.base_height + float(np.mean([hands[s][2] for s in ("left", "right")]))
+        return hand_z - float(box.pos[2])
+
+    def _seen_resting(self, obs: Observation) -> bool:
+        """A fresh detection has the held box's bottom down on the support."""
+        box = obs.boxes.get(self.params.box)
+        if box is None or box.age > self.config.fresh:
+            return False
+        return float(box.pos[2] - box.size[2] / 2) < self.support + self.config.resting_height
 
     def _start_approach(self, obs: Observation, distance: float) -> None:
         x, y, _ = self.params.location
@@ -170,7 +201,13 @@ class Place(ManipulationSkill):
         clear = posture.hand_z + cfg.clearance
         # The pelvis goes down; the box moves over the target with its bottom clear.
         hands = self._hands(centre, yaw, clear, self.grip.squeeze)
-        if self._in_phase(obs) > cfg.lower_time:
+        if self._seen_resting(obs):
+            # Already down (it hung lower than measured): let go here; pressing it into the
+            # floor, the robot leaned on it and fell forwards when the hands opened.
+            self._enter("release", obs)
+            measured = np.mean([obs.diagnostics.hands[s][2] for s in hands])
+            self.release_at = (centre, yaw, float(measured))
+        elif self._in_phase(obs) > cfg.lower_time:
             self._enter("descend", obs)
         return self._posture(obs, posture, hands)
 

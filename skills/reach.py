@@ -20,6 +20,7 @@ from skills.body import G1_BODY, BodyGeometry
 from skills.grip import GripConfig, squeeze_hands
 
 GRIP_TOP_MARGIN = 0.07  # m; hands gripping higher than the centre stay this far below the top
+GRIP_ABOVE_CENTRE = 0.06  # m above a low box's centre the hands grip it (see posture_for)
 
 
 class ReachError(ValueError):
@@ -59,6 +60,11 @@ def posture_for(
     """
     lowest = body.hinge_height + body.hinge_hand_low
     top = centre_height + box_height / 2 - GRIP_TOP_MARGIN
+    if box_height > 0 and centre_height < body.min_height + body.hand_low:
+        # A box reached with a hip hinge is gripped above its centre: it hangs from the
+        # hands instead of balancing on them (gripped at the centre, 0 of 8 floor pickups
+        # held, 8 of 8 at 6 cm above).
+        centre_height = max(centre_height, min(centre_height + GRIP_ABOVE_CENTRE, top))
     if centre_height < lowest <= top:
         centre_height = lowest
     squat_low = body.min_height + body.hand_low

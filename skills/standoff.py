@@ -19,14 +19,23 @@ TOE_CLEARANCE = (
     0.08  # m between the toes and the stack's nearest face (fine steps overshoot a few cm)
 )
 FLOOR_TOE_CLEARANCE = 0.05  # m, for a floor box (the hinge leaves the knees behind the toes)
+# m, for setting a box down on the floor: a held box comes down in front of the thighs
+# while the hips bend, and at 0.05 m it caught them and pushed the G1 over forwards
+PLACE_FLOOR_TOE_CLEARANCE = 0.12
 APPROACH_RUN = 0.45  # m of straight walk onto the standoff, facing the stack
 
 
-def standoff_distance(box_depth: float, body: BodyGeometry = G1_BODY, floor: bool = False) -> float:
+def standoff_distance(
+    box_depth: float, body: BodyGeometry = G1_BODY, floor: bool = False, placing: bool = False
+) -> float:
     """Pelvis-to-stack-centre distance for a stack whose widest box is ``box_depth`` deep;
-    ``floor``: the hands work at the floor (the stack is one box or none)."""
+    ``floor``: the hands work at the floor (the stack is one box or none); ``placing``: to
+    set a box down there (on the floor the box needs more room than the knees)."""
     low, high = body.hand_forward
-    clearance = FLOOR_TOE_CLEARANCE if floor else TOE_CLEARANCE
+    if floor:
+        clearance = PLACE_FLOOR_TOE_CLEARANCE if placing else FLOOR_TOE_CLEARANCE
+    else:
+        clearance = TOE_CLEARANCE
     return min(max(box_depth / 2 + body.toe_reach + clearance, low), high)
 
 
@@ -64,13 +73,14 @@ def standoff_pose(
     robot_xy: tuple[float, float],
     body: BodyGeometry = G1_BODY,
     floor: bool = False,
+    placing: bool = False,
 ) -> tuple[float, float, float]:
     """Where to stand (x, y, yaw) to pick from or place on the stack at ``tower_xy``.
 
     ``box_size`` is the widest box of the stack (its depth towards the robot is
     what matters; a scalar means a cube), ``tower_yaw`` the stack's (or box's)
     yaw, ``robot_xy`` where the robot is now (it approaches from that side);
-    ``floor``: the box to pick or place is on the floor.
+    ``floor``: the box to pick or place is on the floor; ``placing``: it is set down.
 
     Example::
 
@@ -79,7 +89,7 @@ def standoff_pose(
     """
     yaw = approach_yaw(tower_xy, tower_yaw, robot_xy)
     depth = box_size if isinstance(box_size, int | float) else max(box_size[0], box_size[1])
-    distance = standoff_distance(float(depth), body, floor)
+    distance = standoff_distance(float(depth), body, floor, placing)
     return (
         tower_xy[0] - distance * math.cos(yaw),
         tower_xy[1] - distance * math.sin(yaw),

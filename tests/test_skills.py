@@ -99,9 +99,14 @@ def test_posture_lowers_for_low_boxes_and_hinges_for_the_floor():
 
 def test_posture_grips_a_floor_box_above_its_centre_or_refuses_it():
     lowest = G1_BODY.hinge_height + G1_BODY.hinge_hand_low
-    # A 0.26 m box on the floor: its centre is below the hands, its upper faces are not.
+    # A 0.26 m box on the floor: its centre is below the hands, its upper faces are not;
+    # it is gripped 6 cm above its centre (so it hangs from the hands), above the lowest.
     posture = posture_for(0.13, box_height=0.26)
-    assert posture.base_height + posture.hand_z == pytest.approx(lowest)
+    assert posture.base_height + posture.hand_z == pytest.approx(0.19)
+    assert posture.base_height + posture.hand_z > lowest
+    # A box at chest height is gripped at its centre.
+    high = posture_for(0.80, box_height=0.26)
+    assert high.base_height + high.hand_z == pytest.approx(0.80)
     with pytest.raises(ReachError, match="below the hands' reach"):
         posture_for(0.13)  # no box height: nothing to grip higher
     with pytest.raises(ReachError, match="below the hands' reach"):
@@ -232,3 +237,28 @@ def test_place_on_the_floor_hinges_and_too_flat_a_box_is_unreachable():
     flat.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
     flat.step(obs)
     assert flat.status.status is SkillStatus.FAILURE and "unreachable" in flat.status.reason
+
+
+def test_palms_face_each_other_along_the_line_between_the_hands():
+    from skills.grip import palms_for
+
+    yaw = 0.3
+    s, c = math.sin(yaw), math.cos(yaw)
+    hands = {"left": (0.4 - 0.1 * s, 0.1 * c, 0.0), "right": (0.4 + 0.1 * s, -0.1 * c, 0.0)}
+    assert palms_for(hands, GripConfig(palm_pitch=0.7)) == pytest.approx((0.7, yaw))
+    assert palms_for(hands, GripConfig(palm_pitch=None)) is None
+    assert palms_for({"left": hands["left"]}, GripConfig(palm_pitch=0.7)) is None
+
+
+def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
+    # Seen 10 cm below the hands (it slid down on the way up), a 0.28 m box is set down on
+    # the floor with the hands 0.14 + 0.10 m up, not where it was gripped.
+    held = BoxObservation("b1", np.array([0.4, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    obs = _obs(boxes={"b1": held}, hands=hands)  # pelvis 0.75 m up: hands at 0.95 m
+    place = Place()
+    place.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
+    place.step(obs)
+    assert place.status.status is SkillStatus.RUNNING, place.status.reason
+    expected = 0.14 + place.config.release_gap + 0.10
+    assert place.posture.base_height + place.posture.hand_z == pytest.approx(expected)

@@ -137,3 +137,63 @@ def test_stepping_in_place_and_walking_slowly(rig):
     run(backend, controller, proprio, Directive(velocity=(0.2, 0, 0), stand=False), 6.0)
     assert backend.events == []
     assert pelvis(backend)[0] - start[0] > 0.6
+
+
+def _hand_axes_in_base(controller, side):
+    c, s = np.cos(controller.heading), np.sin(controller.heading)
+    heading = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    return heading.T @ controller.robot.rotation(controller.robot.hand[side])
+
+
+def test_palms_turn_the_hands_to_the_asked_pitch_facing_each_other(rig):
+    backend, controller, proprio = rig
+    hands = {"left": (0.40, 0.10, 0.20), "right": (0.40, -0.10, 0.20)}
+    run(backend, controller, proprio, Directive(hands=hands, palms=(0.6, 0.0)), 3.0)
+    assert backend.events == []
+    for side in hands:
+        axes = _hand_axes_in_base(controller, side)
+        pitch = np.arctan2(-axes[2, 0], axes[0, 0])
+        assert pitch == pytest.approx(0.6, abs=0.08)  # the long axis, pointing down
+        assert axes[1, 1] > 0.97  # palm normals across the base: facing each other
+        assert np.linalg.norm(controller._hand_in_base(side) - hands[side]) < 0.03
+
+
+def test_arm_ik_stops_a_joint_at_its_limit_and_the_others_make_up(rig):
+    backend, controller, proprio = rig
+    hands = {"left": (0.35, 0.15, 0.10), "right": (0.35, -0.15, 0.10)}
+    run(backend, controller, proprio, Directive(hands=hands), 1.0)
+    arm = np.array(controller._arm_side_indices["left"])
+    J = controller._hand_jacobian("left")[:3]
+    Ja = J[:, controller.actuated[arm]]
+    q = controller.robot.data.qpos[controller.robot.qpos_adr[arm]].copy()
+    error = np.array([0.02, 0.0, 0.02])
+    # The joint that moves most for this error starts just short of its upper limit.
+    step = controller._limb_ik(arm, J, error, q=q) - q
+    k = int(np.argmax(step))
+    high = controller._ik_high[arm]
+    q[k] = high[k] - 0.01
+    limited = controller._limb_ik(arm, J, error, q=q)
+    assert limited[k] <= high[k] + 1e-9  # stopped at the limit
+    assert np.all(limited >= controller._ik_low[arm] - 1e-9)
+    assert np.all(limited <= high + 1e-9)
+    remaining = error - Ja @ (limited - q)
+    assert np.linalg.norm(remaining) < 0.3 * np.linalg.norm(error)  # the others made up
+
+
+def test_virtual_arm_targets_ignore_what_a_box_does_to_the_arm(rig):
+    # Squeezing a box, the measured arm is wherever the box stops it; the joint targets
+    # must stay those of the IK's own arm, or the squeeze walks the arm onto its stops.
+    backend, controller, proprio = rig
+    hands = {"left": (0.40, 0.10, 0.20), "right": (0.40, -0.10, 0.20)}
+    run(backend, controller, proprio, Directive(hands=hands, palms=(0.6, 0.0)), 2.0)
+    arm = np.array(controller._arm_side_indices["left"])
+    adr = controller.robot.qpos_adr[arm]
+    heading = controller._heading_rotation()
+    goal = controller.estimator.state.pos + heading @ np.array(hands["left"])
+    virtual, palm = controller.arm_virtual["left"].copy(), controller.palm_ref["left"].copy()
+    as_measured = controller._virtual_arm_ik("left", arm, goal, heading, (0.6, 0.0))
+    controller.arm_virtual["left"], controller.palm_ref["left"] = virtual, palm
+    controller.robot.data.qpos[adr] += np.linspace(-0.2, 0.2, len(arm))  # pushed by a box
+    pushed = controller._virtual_arm_ik("left", arm, goal, heading, (0.6, 0.0))
+    assert np.abs(pushed - as_measured).max() < 1e-9
+    assert np.abs(pushed - controller.robot.data.qpos[adr]).max() > 0.1  # not the measured

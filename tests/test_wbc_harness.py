@@ -208,6 +208,9 @@ LIMITS = DirectiveLimits(
         (Directive(hands={"middle": (0.3, 0, 0)}), "unknown hand 'middle'"),
         (Directive(hands={"left": (0.9, 0.3, 0.0)}), "beyond reach"),
         (Directive(hands={"left": (0.3, 0.2)}), "3 finite numbers"),
+        (Directive(palms=(0.6, 0.0)), "palms needs hand targets"),
+        (Directive(hands={"left": (0.3, 0.2, 0.0)}, palms=(2.0, 0.0)), "palm pitch = 2.0"),
+        (Directive(hands={"left": (0.3, 0.2, 0.0)}, palms=(0.6,)), "palms must be (pitch, yaw)"),
         (
             Directive(arm_joints={"l_elbow": 0.5}, hands={"left": (0.3, 0.2, 0.0)}),
             "both arm joints (l_elbow) and a hand position are active for the left arm",

@@ -28,6 +28,8 @@ class DirectiveLimits:
     base_pitch: tuple[float, float] = (-0.1, 0.6)  # rad, forward positive
     hand_reach: float = 0.85  # m, max distance of a hand target from the base origin (a hip
     # hinge puts the hands 0.58 m ahead of and 0.39 m below the pelvis, wider than a box apart)
+    palm_pitch: tuple[float, float] = (-0.8, 1.6)  # rad, hands' long axis below horizontal
+    palm_yaw: tuple[float, float] = (-0.8, 0.8)  # rad, palms' turn from facing across the base
     arm_joints: dict[str, tuple[float, float]] = field(default_factory=dict)  # name -> range
     arm_side: dict[str, str] = field(default_factory=dict)  # joint name -> 'left'/'right'
 
@@ -49,6 +51,11 @@ class Directive:
     base_pitch: float | None = None  # torso pitch, rad
     arm_joints: dict[str, float] = field(default_factory=dict)  # active per joint present
     hands: dict[str, tuple[float, float, float]] = field(default_factory=dict)  # base frame, m
+    # (pitch, yaw) of both hands, rad, with hand targets only: the hands' long axes pitched
+    # down by ``pitch`` and the palms facing each other across the base turned by ``yaw``.
+    # Without it a hand's orientation is free, and a box squeezed between the palms turns
+    # with the forearms (in a hip hinge the palms turned to face fore and aft).
+    palms: tuple[float, float] | None = None
 
     @property
     def velocity_active(self) -> bool:
@@ -97,6 +104,13 @@ class Directive:
                     f"both arm joints ({clashing[0]}) and a hand position are active for the "
                     f"{side} arm; give one or the other"
                 )
+        if self.palms is not None:
+            if len(self.palms) != 2:
+                raise DirectiveError(f"palms must be (pitch, yaw), got {self.palms}")
+            if not self.hands:
+                raise DirectiveError("palms needs hand targets: give hands as well, or no palms")
+            _check_range("palm pitch", self.palms[0], *limits.palm_pitch)
+            _check_range("palm yaw", self.palms[1], *limits.palm_yaw)
         return self
 
 

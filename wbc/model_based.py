@@ -25,6 +25,9 @@ from wbc.signals import JointTargets, Proprioception
 
 log = logging.getLogger(__name__)
 GRAVITY = 9.81
+IK_DAMPING = 1e-4  # of the limbs' damped least-squares IK
+IK_LIMIT_MARGIN = 0.03  # rad the arm IK keeps inside the joints' ranges
+IK_STEP = 0.2  # rad, the most one IK step moves a joint
 
 
 @dataclass
@@ -67,6 +70,17 @@ class WBCConfig:
     # m/s ramp of hand targets; measured: at 0.6 the G1 tipped over backwards when its
     # hands were sent 0.37 m forward at once
     hand_rate: float = 0.2
+    palm_weight: float = 0.3  # m/rad: the palm orientation's weight against hand position
+    palm_rate: float = 1.5  # rad/s ramp of the palm orientation
+    # Hand-held arms' joint targets from IK on the model's own arm (True) or a step from the
+    # measured joints (False).  Measured on 8 floor pickups (G1, nominal): 8 of 8 lifted
+    # and 6 set down again with it, 0 of 8 lifted without (the squeezed box walked the arms
+    # onto their stops).
+    virtual_arm_ik: bool = True
+    arm_ik_iterations: int = 2  # IK steps per tick on the model's arm
+    # m the arm IK's goal may lie beyond the measured hand along the line between the
+    # hands; the rest of a squeeze is the hand force's (None: the whole of it is the IK's)
+    squeeze_preload: float | None = 0.01
     hand_force: bool = True  # hands: servo IK + Cartesian stiffness force, not a QP task
     hand_stiffness: float = 2500.0  # N/m of the hand force towards its target
     hand_force_max: float = 80.0  # N
@@ -94,6 +108,16 @@ def orientation_error(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
     mujoco.mju_mat2Quat(quat_a, actual.flatten())
     mujoco.mju_subQuat(err, quat_d, quat_a)  # in actual's frame
     return actual @ err
+
+
+def rotation_from_vector(vector: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a rotation vector (axis times angle)."""
+    quat, mat = np.zeros(4), np.zeros(9)
+    angle = float(np.linalg.norm(vector))
+    axis = vector / angle if angle > 1e-12 else np.array([1.0, 0.0, 0.0])
+    mujoco.mju_axisAngle2Quat(quat, axis, angle)
+    mujoco.mju_quat2Mat(mat, quat)
+    return mat.reshape(3, 3)
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -133,6 +157,7 @@ class ModelBasedWBC(WholeBodyController):
         self.control_dt = control_dt
         self.config = config or WBCConfig()
         self.robot = RobotModel(robot_spec)
+        self._ik_data = mujoco.MjData(self.robot.model)  # the arm IK's scratch kinematics
         self.estimator = BaseEstimator(self.robot)
         self.gait = Gait(gait)
         self.kd = np.asarray(robot_spec.kd, dtype=float)
@@ -152,6 +177,9 @@ class ModelBasedWBC(WholeBodyController):
             arm_joints={j.name: ranges[j.name] for j in arms},
             arm_side={j.name: j.side for j in arms},
         )
+        # The arm IK keeps its targets this far inside the joints' ranges.
+        self._ik_low = self.robot.joint_range[:, 0] + IK_LIMIT_MARGIN
+        self._ik_high = self.robot.joint_range[:, 1] - IK_LIMIT_MARGIN
         self._arm_index = {j.name: i for i, j in enumerate(robot_spec.joints) if j.group == "arms"}
         self._arm_side_indices = {
             side: [
@@ -206,6 +234,8 @@ class ModelBasedWBC(WholeBodyController):
         # Joint targets of each hand-held arm's last tick: the IK keeps the arm's redundant
         # directions (elbow swivel, wrists) there instead of where the load pushed them.
         self.arm_hold: dict[str, np.ndarray] = {}
+        self.arm_virtual: dict[str, np.ndarray] = {}  # the arm IK's own configuration
+        self.palm_ref: dict[str, np.ndarray] = {}  # hand orientations (base frame) the IK holds
         self.com_integral = np.zeros(2)
         self._dcm_error = np.zeros(2)
         self._last_qdd: np.ndarray | None = None
@@ -253,6 +283,9 @@ class ModelBasedWBC(WholeBodyController):
             if side not in directive.hands:
                 del self.hand_ref[side]
                 self.arm_hold.pop(side, None)
+                self.arm_virtual.pop(side, None)
+        if directive.palms is None:
+            self.palm_ref.clear()
 
     def _heading_rotation(self) -> np.ndarray:
         c, s = np.cos(self.heading), np.sin(self.heading)
@@ -400,9 +433,21 @@ class ModelBasedWBC(WholeBodyController):
             # Hands move with the arms and the waist only; legs and base keep balancing.
             J = J_full * self._reach_mask
             arm = np.array(self._arm_side_indices[side])
-            q_goal = self._limb_ik(
-                arm, J_full, goal - robot.hand_point(side), hold=self.arm_hold.get(side)
-            )
+            if cfg.virtual_arm_ik:
+                ik_goal = self._squeeze_limited(side, goal, heading_rot)
+                q_goal = self._virtual_arm_ik(side, arm, ik_goal, heading_rot, directive.palms)
+            else:
+                J_ik, error = J_full, goal - robot.hand_point(side)
+                if directive.palms is not None:
+                    J_ik, error = self._with_palm_task(
+                        side,
+                        heading_rot,
+                        directive.palms,
+                        error,
+                        self.robot.rotation(self.robot.hand[side]),
+                        self._hand_jacobian(side),
+                    )
+                q_goal = self._limb_ik(arm, J_ik, error, hold=self.arm_hold.get(side))
             self.arm_hold[side] = q_goal
             hand_ik[side] = (arm, q_goal)
             if cfg.hand_force:
@@ -503,6 +548,92 @@ class ModelBasedWBC(WholeBodyController):
             self._hand_jacobians[side] = J
         return J
 
+    def _squeeze_limited(self, side: str, goal: np.ndarray, heading_rot: np.ndarray) -> np.ndarray:
+        """The arm IK's goal: ``goal`` but at most ``squeeze_preload`` beyond the measured hand
+        along the line between the hands.  A squeeze is then the hand force's; as a servo
+        offset it bent the arm at its softest joint and turned the palm off the box face."""
+        limit = self.config.squeeze_preload
+        if limit is None or len(self.hand_ref) != 2:
+            return goal
+        across = heading_rot @ (self.hand_ref["left"] - self.hand_ref["right"])
+        norm = float(np.linalg.norm(across[:2]))
+        if norm < 1e-6:
+            return goal
+        across = across / norm
+        measured = self.robot.hand_point(side)
+        depth = float(across @ (goal - measured))
+        return goal - across * (depth - np.clip(depth, -limit, limit))
+
+    def _virtual_arm_ik(
+        self,
+        side: str,
+        arm: np.ndarray,
+        goal: np.ndarray,
+        heading_rot: np.ndarray,
+        palms: tuple[float, float] | None,
+    ) -> np.ndarray:
+        """Joint targets of a hand-held arm: IK on the model's arm, not the measured one.
+
+        The targets are a configuration of the arm (on the measured body) that puts the hand
+        at ``goal`` with the palms' orientation, refined a step each tick from the last.  A
+        box between the hands stops the real arm short of it; the servos' offset from the
+        targets is then the squeeze, and nothing the box does to the arm moves the targets
+        (taken from the measured joints, a squeezed box walked the arm onto its stops).
+        """
+        robot, d = self.robot, self._ik_data
+        adr = robot.qpos_adr[arm]
+        q_virtual = self.arm_virtual.get(side)
+        if q_virtual is None:
+            q_virtual = robot.data.qpos[adr].copy()
+        d.qpos[:] = robot.data.qpos
+        for _ in range(self.config.arm_ik_iterations):
+            d.qpos[adr] = q_virtual
+            mujoco.mj_kinematics(robot.model, d)
+            mujoco.mj_comPos(robot.model, d)
+            body = robot.hand[side]
+            rot = d.xmat[body].reshape(3, 3).copy()
+            point = d.xpos[body] + rot @ robot.hand_offset[side]
+            jacp, jacr = np.zeros((3, robot.nv)), np.zeros((3, robot.nv))
+            mujoco.mj_jac(robot.model, d, jacp, jacr, point, body)
+            J, error = jacp, goal - point
+            if palms is not None:
+                J, error = self._with_palm_task(
+                    side, heading_rot, palms, error, rot, np.vstack([jacp, jacr])
+                )
+            q_virtual = self._limb_ik(arm, J, error, hold=self.nominal_q[arm], q=q_virtual)
+        self.arm_virtual[side] = q_virtual
+        return q_virtual.copy()
+
+    def _with_palm_task(
+        self,
+        side: str,
+        heading_rot: np.ndarray,
+        palms: tuple[float, float],
+        error: np.ndarray,
+        actual: np.ndarray,
+        J6: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The hand IK's Jacobian and error with the palm orientation's rows appended."""
+        cfg = self.config
+        pitch, yaw = palms
+        desired = rpy_matrix(0.0, pitch, yaw)
+        # The reference (base frame) turns from where the hand was towards the desired
+        # orientation at a bounded rate; the error to it is not clipped, so the wrists stay
+        # stiff against a box that pushes them.
+        ref = self.palm_ref.get(side)
+        if ref is None:
+            ref = heading_rot.T @ actual
+        step = heading_rot.T @ orientation_error(heading_rot @ desired, heading_rot @ ref)
+        angle = float(np.linalg.norm(step))
+        limit = cfg.palm_rate * self.control_dt
+        if angle > limit:
+            step *= limit / angle
+        ref = rotation_from_vector(step) @ ref
+        self.palm_ref[side] = ref
+        turn = orientation_error(heading_rot @ ref, actual)
+        w = cfg.palm_weight
+        return np.vstack([J6[:3], w * J6[3:]]), np.concatenate([error, w * turn])
+
     def _estimate_load(self, proprio: Proprioception) -> None:
         """What each hand carries (kg), from the torque its arm's servos exert beyond the model's.
 
@@ -542,21 +673,41 @@ class ModelBasedWBC(WholeBodyController):
         jacobian: np.ndarray,
         error: np.ndarray,
         hold: np.ndarray | None = None,
+        q: np.ndarray | None = None,
     ) -> np.ndarray:
         """One damped least-squares step: joint positions of ``joints`` that remove ``error``.
 
         ``hold``: joint positions the step returns to in the task's null space.  Without it
         the redundant joints' targets are wherever they are now, which leaves them limp: a
         held box twisted the G1's wrists by up to 80° over a 25 s carry and slipped out.
+        A joint the step would take past its range stops at the limit, and the others make
+        up for it (unchecked, a hand pose out of reach walked the G1's elbow and shoulder
+        onto their stops and the palm turned over).
         """
         J = jacobian[:, self.actuated[joints]]
-        q = self.robot.data.qpos[self.robot.qpos_adr[joints]]
-        damped = J.T @ J + 1e-4 * np.eye(len(joints))
-        step = np.linalg.solve(damped, J.T @ error)
-        if hold is not None:
-            null = np.eye(len(joints)) - np.linalg.solve(damped, J.T) @ J
-            step += null @ (hold - q)
-        return q + np.clip(step, -0.2, 0.2)
+        if q is None:
+            q = self.robot.data.qpos[self.robot.qpos_adr[joints]]
+        low, high = self._ik_low[joints], self._ik_high[joints]
+        step = np.zeros(len(joints))
+        fixed = np.zeros(len(joints), dtype=bool)
+        for _ in range(len(joints)):
+            free = ~fixed
+            Jf = J[:, free]
+            damped = Jf.T @ Jf + IK_DAMPING * np.eye(int(free.sum()))
+            wanted = np.linalg.solve(damped, Jf.T @ (error - J[:, fixed] @ step[fixed]))
+            if hold is not None:
+                null = np.eye(len(wanted)) - np.linalg.solve(damped, Jf.T) @ Jf
+                wanted += null @ (hold - q)[free]
+            largest = float(np.abs(wanted).max(initial=0.0))
+            # Scaled, not clipped joint by joint: a clipped step points elsewhere.
+            step[free] = wanted * min(1.0, IK_STEP / largest) if largest > 0 else wanted
+            target = q + step
+            over = free & ((target < low) | (target > high))
+            if not over.any():
+                break
+            step[over] = np.clip(target, low, high)[over] - q[over]
+            fixed |= over
+        return q + step
 
     def _swing_leg_ik(self, side: str, J6: np.ndarray, gait, dt: float):
         """Joint targets that put the swing foot on its trajectory half a tick ahead."""

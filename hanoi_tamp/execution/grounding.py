@@ -34,8 +34,9 @@ DEFAULT_BOX_SIZE = (0.30, 0.30, 0.30)  # m; stands in for a stack whose boxes ar
 Standoff = Callable[
     [tuple[float, float], float, tuple[float, float, float], tuple[float, float]], Pose2D
 ]
-"""``standoff(tower_xy, tower_yaw, box_size, robot_xy, floor=False) -> (x, y, yaw)``;
-``floor``: the box picked or placed there is on the floor."""
+"""``standoff(tower_xy, tower_yaw, box_size, robot_xy, floor=False, placing=False) -> (x, y,
+yaw)``; ``floor``: the box picked or placed there is on the floor; ``placing``: one is set
+down there."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,7 @@ def simple_standoff(
     box_size: tuple[float, float, float],
     robot_xy: tuple[float, float],
     floor: bool = False,
+    placing: bool = False,
 ) -> Pose2D:
     """Stand ``0.25 m + half the box depth`` from the stack, facing it from the robot's side.
 
@@ -105,13 +107,17 @@ def goto_target(
         return (x, y, yaw)
     stack = list(view.state.towers[to])
     following = _next_manipulation(next_actions)
-    if following is not None and following.args[-1] == to and following.args[0] not in stack:
+    placing = following is not None and following.args[-1] == to and following.args[0] not in stack
+    if placing:
         stack.append(following.args[0])  # the box about to be set down there
     if view.state.holding and view.state.holding not in stack:
         stack.append(view.state.holding)
     # One box there (the one picked up, or the one set down): the hands work at the floor.
     floor = len(stack) == 1
-    return tuple(standoff((x, y), yaw, _widest(view, stack), view.robot_pose[:2], floor=floor))
+    pose = standoff(
+        (x, y), yaw, _widest(view, stack), view.robot_pose[:2], floor=floor, placing=placing
+    )
+    return tuple(pose)
 
 
 def _carry_extent(view: WorldView, box: str) -> tuple[float, float]:

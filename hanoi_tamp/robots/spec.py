@@ -89,6 +89,9 @@ class RobotSpec(BaseModel):
     imu_site: str
     joints: list[JointSpec]
     feet: dict[Literal["left", "right"], FrameSpec]
+    # A hand's body frame: x along the hand (towards the fingers), y normal to the palm,
+    # pointing to the robot's left for both hands (the directive's palm orientation is
+    # that frame's pitch and yaw in the base frame).
     hands: dict[Literal["left", "right"], FrameSpec]
     contact_meshes: list[str] = Field(
         default_factory=list,

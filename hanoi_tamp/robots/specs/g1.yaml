@@ -143,22 +143,22 @@ joints:
 - name: left_wrist_roll_joint
   group: arms
   side: left
-  kp: 20
-  kd: 1
+  kp: 60
+  kd: 1.5
   torque_limit: 25
   damping: 0.2
 - name: left_wrist_pitch_joint
   group: arms
   side: left
-  kp: 20
-  kd: 1
+  kp: 60
+  kd: 1.5
   torque_limit: 5
   damping: 0.2
 - name: left_wrist_yaw_joint
   group: arms
   side: left
-  kp: 20
-  kd: 1
+  kp: 60
+  kd: 1.5
   torque_limit: 5
   damping: 0.2
 - name: right_shoulder_pitch_joint
@@ -192,22 +192,22 @@ joints:
 - name: right_wrist_roll_joint
   group: arms
   side: right
-  kp: 20
-  kd: 1
+  kp: 60
+  kd: 1.5
   torque_limit: 25
   damping: 0.2
 - name: right_wrist_pitch_joint
   group: arms
   side: right
-  kp: 20
-  kd: 1
+  kp: 60
+  kd: 1.5
   torque_limit: 5
   damping: 0.2
 - name: right_wrist_yaw_joint
   group: arms
   side: right
-  kp: 20
-  kd: 1
+  kp: 60
+  kd: 1.5
   torque_limit: 5
   damping: 0.2
 feet:
@@ -274,7 +274,9 @@ sources:
     to hold a posture under constant targets (measured here: with kp 100/150/40 it falls within 2 s, with
     the gains above it stands 30 s), so the sagittal leg gains are raised. All stay below the Menagerie
     model''s kp 500 and torques are limited to the real actuators''. Waist kp 300 kd 3 and arms kp 100/100/50/50/20/20/20
-    kd 2/2/2/2/1/1/1 as in unitree_rl_gym''s deploy_real config.'
+    kd 2/2/2/2/1/1/1 as in unitree_rl_gym''s deploy_real config, except the wrists, raised to kp 60 kd 1.5:
+    holding the palms flat on a squeezed box''s faces, at kp 20 they gave way ~0.2 rad to the box (their
+    torques stay limited to 5 N·m pitch/yaw).'
   damping: assumed nominal passive damping (the Menagerie model has none); dynamics randomization scales
     it
   standing_pose: bent knees (hip pitch -0.31, knee 0.67, ankle pitch -0.36) from shared/docs/WBC_NOTES.md;
