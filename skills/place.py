@@ -169,7 +169,7 @@ class Place(ManipulationSkill):
     def _grip_offset(self, obs: Observation) -> float | None:
         """How far above the held box's centre the hands are (m), from a fresh detection.
 
-        The box slides in the hands on the way up from a pickup (measured: up to 7 cm);
+        The box slides in the hands on the way up from a pickup (traced: up to 10 cm);
         placing by where it was gripped would drive it into the support."""
         box = obs.boxes.get(self.params.box)
         hands = obs.diagnostics.hands

@@ -71,7 +71,8 @@ class WBCConfig:
     # hands were sent 0.37 m forward at once
     hand_rate: float = 0.2
     palm_weight: float = 0.3  # m/rad: the palm orientation's weight against hand position
-    palm_rate: float = 1.5  # rad/s ramp of the palm orientation
+    palm_rate: float = 1.5  # rad/s ramp of the palm orientation, per arm IK step (of which
+    # there are arm_ik_iterations a tick with the virtual arm IK)
     # Hand-held arms' joint targets from IK on the model's own arm (True) or a step from the
     # measured joints (False).  Measured on 8 floor pickups (G1, nominal): 8 of 8 lifted
     # and 6 set down again with it, 0 of 8 lifted without (the squeezed box walked the arms
@@ -600,6 +601,8 @@ class ModelBasedWBC(WholeBodyController):
                 J, error = self._with_palm_task(
                     side, heading_rot, palms, error, rot, np.vstack([jacp, jacr])
                 )
+            # What the task leaves free (the elbow's swivel; more without palms) goes back
+            # to the nominal arm posture.
             q_virtual = self._limb_ik(arm, J, error, hold=self.nominal_q[arm], q=q_virtual)
         self.arm_virtual[side] = q_virtual
         return q_virtual.copy()
