@@ -10,6 +10,7 @@ target's (mod 90°) by rotating the hands about the box's centre.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -20,7 +21,7 @@ from skills.body import G1_BODY, BodyGeometry
 from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
 from skills.grip import GripConfig, carry_directive, open_margin, squeeze_hands
 from skills.manipulation import ManipulationSkill
-from skills.reach import ReachError, posture_for
+from skills.reach import Posture, ReachError, posture_for
 from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive
 
@@ -34,13 +35,13 @@ class PlaceConfig:
     lateral_slack: float = 0.08  # m of sideways target offset the hands make up
     forward_slack: float = 0.06  # m closer than the standoff the hands make up
     reach_margin: float = 0.02  # m short of the hands' reach the target must be
-    clearance: float = 0.04  # m between the box's bottom and the support while moving over
+    clearance: float = 0.08  # m between the box's bottom and the support while moving over
     release_gap: float = 0.005  # m above the support at release
-    contact_lag: float = 0.015  # m the hands lag their height target once the box rests
+    contact_lag: float = 0.01  # m the hands lag their height target once the box rests
     max_drop: float = 0.04  # m the box may fall when the hands cannot go low enough
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
-    descend_time: float = 2.0  # s to set the box down
+    descend_time: float = 4.0  # s to set the box down
     release_time: float = 1.0  # s to open the hands
     withdraw_time: float = 2.0  # s to draw the open hands back
     rise_time: float = 2.5  # s to stand up
@@ -80,6 +81,7 @@ class Place(ManipulationSkill):
         self.support = 0.0
         self.step_back_from: tuple[float, float] | None = None
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
+        self._sent: dict | None = None  # the hand targets sent on the last descend tick
 
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
@@ -151,6 +153,8 @@ class Place(ManipulationSkill):
         except ReachError as error:
             self.fail(f"target unreachable: {error}")
             return self.hold_directive(obs)
+        if self.posture.hinged:
+            self.posture = full_hinge(self.posture, self.body)
         centre, _ = self._target_in_base(obs)
         floor = self.posture.hinged
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
@@ -216,13 +220,19 @@ class Place(ManipulationSkill):
         centre, yaw = self._target_in_base(obs)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.descend_time))
         hand_z = posture.hand_z + cfg.clearance * (1 - alpha) - cfg.release_gap
-        hands = self._hands(centre, yaw, hand_z, self.grip.squeeze)
-        # Resting on its support, the box holds the hands up: they lag their height target.
-        lag = np.mean([obs.diagnostics.hands[s][2] - hands[s][2] for s in hands])
-        if self._in_phase(obs) > cfg.descend_time or (alpha > 0.2 and lag > cfg.contact_lag):
+        sent = self.servo.command(obs, self._hands(centre, yaw, hand_z, self.grip.squeeze))
+        # Resting on its support, the box holds the hands up: they lag the height they were
+        # sent to (measured against what was sent, servo offset included, the lag shows at
+        # once; against the bare target it took the sag out first, while the hands pressed
+        # the box into the floor and lifted the robot).
+        last = self._sent or sent
+        lag = float(np.mean([obs.diagnostics.hands[s][2] - last[s][2] for s in sent]))
+        self._sent = sent
+        if self._in_phase(obs) > cfg.descend_time or (alpha > 0.1 and lag > cfg.contact_lag):
             self._enter("release", obs)
-            self.release_at = (centre, yaw, hand_z + max(lag, 0.0))
-        return self._posture(obs, posture, hands)
+            measured = np.mean([obs.diagnostics.hands[s][2] for s in sent])
+            self.release_at = (centre, yaw, float(measured))
+        return self._posture(obs, posture, sent, servo=False)
 
     def _phase_release(self, obs: Observation) -> Directive:
         cfg = self.config
@@ -283,6 +293,20 @@ class Place(ManipulationSkill):
         else:
             self.succeed()
         return Directive(stand=True)
+
+
+def full_hinge(posture: Posture, body: BodyGeometry) -> Posture:
+    """The deepest hip hinge's torso and arms, the pelvis as high as puts the hands where
+    ``posture`` does.
+
+    A shallower hinge is mostly squat: its knees come forwards, and a held box coming
+    down in front of them caught the thighs and pushed the G1 over (traced: 37-98 N on
+    the hip links, then a fall forwards).  Fully hinged, with straighter legs, the knees
+    stay back."""
+    deep = posture_for(body.hinge_height + body.hinge_hand_low, body)
+    hands = posture.base_height + posture.hand_z
+    height = min(hands - deep.hand_z, body.nominal_height)
+    return dataclasses.replace(deep, base_height=height, hand_z=hands - height)
 
 
 def replace_x(point: np.ndarray, x: float) -> np.ndarray:

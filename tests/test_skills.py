@@ -262,3 +262,15 @@ def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
     assert place.status.status is SkillStatus.RUNNING, place.status.reason
     expected = 0.14 + place.config.release_gap + 0.10
     assert place.posture.base_height + place.posture.hand_z == pytest.approx(expected)
+
+
+def test_place_on_the_floor_hinges_fully_with_the_pelvis_raised_for_higher_hands():
+    from skills.place import full_hinge
+
+    shallow = posture_for(0.30)  # hands 0.30 m up: mostly a squat, knees forwards
+    assert shallow.hinged and shallow.base_pitch < G1_BODY.hinge_pitch
+    full = full_hinge(shallow, G1_BODY)
+    assert full.base_pitch == pytest.approx(G1_BODY.hinge_pitch)
+    assert full.shift == pytest.approx(G1_BODY.hinge_shift)  # the pelvis back, knees back
+    assert full.base_height + full.hand_z == pytest.approx(0.30)  # the hands stay put
+    assert full.base_height > G1_BODY.hinge_height  # straighter legs instead
