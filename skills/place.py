@@ -175,19 +175,22 @@ class Place(ManipulationSkill):
 
         The box slides in the hands on the way up from a pickup (traced: up to 10 cm);
         placing by where it was gripped would drive it into the support."""
-        box = obs.boxes.get(self.params.box)
-        hands = obs.diagnostics.hands
-        if box is None or box.age > self.config.fresh or set(hands) != {"left", "right"}:
+        box = self._fresh_held(obs)
+        if box is None or set(obs.diagnostics.hands) != {"left", "right"}:
             return None
-        hand_z = obs.base_height + float(np.mean([hands[s][2] for s in ("left", "right")]))
-        return hand_z - float(box.pos[2])
+        return obs.base_height + measured_hand_z(obs) - float(box.pos[2])
 
     def _seen_resting(self, obs: Observation) -> bool:
         """A fresh detection has the held box's bottom down on the support."""
-        box = obs.boxes.get(self.params.box)
-        if box is None or box.age > self.config.fresh:
+        box = self._fresh_held(obs)
+        if box is None:
             return False
         return float(box.pos[2] - box.size[2] / 2) < self.support + self.config.resting_height
+
+    def _fresh_held(self, obs: Observation):
+        """The held box's detection if it is fresh, else None."""
+        box = obs.boxes.get(self.params.box)
+        return None if box is None or box.age > self.config.fresh else box
 
     def _start_approach(self, obs: Observation, distance: float) -> None:
         x, y, _ = self.params.location
@@ -209,8 +212,7 @@ class Place(ManipulationSkill):
             # Already down (it hung lower than measured): let go here; pressing it into the
             # floor, the robot leaned on it and fell forwards when the hands opened.
             self._enter("release", obs)
-            measured = np.mean([obs.diagnostics.hands[s][2] for s in hands])
-            self.release_at = (centre, yaw, float(measured))
+            self.release_at = (centre, yaw, measured_hand_z(obs))
         elif self._in_phase(obs) > cfg.lower_time:
             self._enter("descend", obs)
         return self._posture(obs, posture, hands)
@@ -230,8 +232,7 @@ class Place(ManipulationSkill):
         self._sent = sent
         if self._in_phase(obs) > cfg.descend_time or (alpha > 0.1 and lag > cfg.contact_lag):
             self._enter("release", obs)
-            measured = np.mean([obs.diagnostics.hands[s][2] for s in sent])
-            self.release_at = (centre, yaw, float(measured))
+            self.release_at = (centre, yaw, measured_hand_z(obs))
         return self._posture(obs, posture, sent, servo=False)
 
     def _phase_release(self, obs: Observation) -> Directive:
@@ -293,6 +294,11 @@ class Place(ManipulationSkill):
         else:
             self.succeed()
         return Directive(stand=True)
+
+
+def measured_hand_z(obs: Observation) -> float:
+    """Mean measured height of the hands above the pelvis (m)."""
+    return float(np.mean([hand[2] for hand in obs.diagnostics.hands.values()]))
 
 
 def full_hinge(posture: Posture, body: BodyGeometry) -> Posture:

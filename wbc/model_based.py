@@ -159,6 +159,8 @@ class ModelBasedWBC(WholeBodyController):
         self.config = config or WBCConfig()
         self.robot = RobotModel(robot_spec)
         self._ik_data = mujoco.MjData(self.robot.model)  # the arm IK's scratch kinematics
+        self._ik_jacp = np.zeros((3, self.robot.nv))
+        self._ik_jacr = np.zeros((3, self.robot.nv))
         self.estimator = BaseEstimator(self.robot)
         self.gait = Gait(gait)
         self.kd = np.asarray(robot_spec.kd, dtype=float)
@@ -594,7 +596,7 @@ class ModelBasedWBC(WholeBodyController):
             body = robot.hand[side]
             rot = d.xmat[body].reshape(3, 3).copy()
             point = d.xpos[body] + rot @ robot.hand_offset[side]
-            jacp, jacr = np.zeros((3, robot.nv)), np.zeros((3, robot.nv))
+            jacp, jacr = self._ik_jacp, self._ik_jacr
             mujoco.mj_jac(robot.model, d, jacp, jacr, point, body)
             J, error = jacp, goal - point
             if palms is not None:
