@@ -533,7 +533,9 @@ def goto_trial(trial: Trial, settings: Settings) -> dict:
     tower = instance.tower(name)
     target = standoff_pose((tower.x, tower.y), tower.yaw, _widest(instance, name), (0.0, 0.0))
     ep = Episode(instance)
-    run = run_arrival(ep, GoTo(), GoToParams(target), target)
+    # Walking to the stack, the target is tied to its top box (as the executor's grounding does).
+    anchor = instance.boxes[0].name if name == instance.start_tower and instance.boxes else None
+    run = run_arrival(ep, GoTo(), GoToParams(target, anchor), target)
     run["collision"] = bool(run["collided_with"])
     run["events"] = ep.events()
     return {

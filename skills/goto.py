@@ -7,6 +7,11 @@ final yaw, then fine steps (slow, any direction) until the pose is inside the
 tolerance, stand, settle, and check again.  Near a stack the robot first steps
 straight back from it, so it never turns with a box or an arm over a stack.
 
+The target may be tied to a perceived box (``anchor``, the top of the stack
+the robot walks to): while that box is in view, the target follows it, so what
+is fixed is the pose relative to the stack, not to the believed world, and the
+pose estimate's drift drops out (a box in view carries only its tag noise).
+
 GoTo-with-box is the same with an arm directive that keeps the box squeezed at
 chest height, lower speeds, and a failure as soon as the hands lose the box.
 """
@@ -56,11 +61,14 @@ class GoToConfig:
     clearance: float = 0.15  # m between the robot's footprint and any stack
     timeout_per_m: float = 12.0  # s of timeout per metre of route, plus timeout_base
     timeout_base: float = 25.0
+    anchor_gain: float = 0.2  # share of an anchor detection's correction taken per update
+    anchor_max_age: float = 0.15  # s; older detections of the anchor are not followed
 
 
 @dataclass(frozen=True)
 class GoToParams:
     target: Pose  # (x, y, yaw) in the world, m and rad
+    anchor: str | None = None  # a perceived box the target is fixed to (see the module doc)
 
 
 @dataclass(frozen=True)
@@ -69,6 +77,7 @@ class GoToWithBoxParams:
     box: str  # the held box (for the record; its size comes from the grip)
     box_width: float = 0.30  # m, the box's extent between the hands
     box_depth: float = 0.30  # m, its extent along the robot's heading
+    anchor: str | None = None
 
 
 CARRY_CONFIG = GoToConfig(
@@ -113,6 +122,9 @@ class GoTo(Skill):
         self.final_error: tuple[float, float] = (math.inf, math.inf)
         self.command = np.zeros(3)  # the ramped velocity command
         self._last_command_time = 0.0
+        self.anchor: str | None = None
+        self._anchor_offset: np.ndarray | None = None  # target in the anchor box's frame
+        self._anchor_seen = -math.inf  # time of the last anchor detection followed
 
     # --- what GoTo-with-box changes ---------------------------------------
     def arms(self, obs: Observation) -> dict:
@@ -126,6 +138,13 @@ class GoTo(Skill):
     # --- the skill ------------------------------------------------------------
     def _start(self, obs: Observation, params: GoToParams) -> None:
         self.target = tuple(float(v) for v in params.target)
+        self.anchor = params.anchor
+        self._anchor_offset = None  # tied at the anchor's first sighting (now, if in memory)
+        self._anchor_seen = -math.inf
+        if self.anchor in obs.boxes:
+            box = obs.boxes[self.anchor]
+            self._anchor_offset = _relative(self.target, (box.pos[0], box.pos[1], box.yaw))
+            self._anchor_seen = obs.time - box.age
         self.command = np.zeros(3)
         self._last_command_time = obs.time
         x, y, _ = obs.base_pose
@@ -146,8 +165,31 @@ class GoTo(Skill):
             for o in obs.obstacles
         )
 
+    def _follow_anchor(self, obs: Observation) -> None:
+        """Move the target with a fresh detection of the anchor box (low-pass filtered)."""
+        box = obs.boxes.get(self.anchor) if self.anchor else None
+        if box is None or not box.visible:
+            return
+        seen = obs.time - box.age
+        if box.age > self.config.anchor_max_age or seen <= self._anchor_seen:
+            return
+        self._anchor_seen = seen
+        if self._anchor_offset is None:  # first seen on the way: tie the target to it now
+            self._anchor_offset = _relative(self.target, (box.pos[0], box.pos[1], box.yaw))
+            return
+        wanted = _compose((box.pos[0], box.pos[1], box.yaw), self._anchor_offset)
+        gain = self.config.anchor_gain
+        old = np.asarray(self.target)
+        delta = np.array(wanted) - old
+        delta[2] = wrap_angle(delta[2])
+        new = old + gain * delta
+        self.target = (float(new[0]), float(new[1]), wrap_angle(float(new[2])))
+        if self.leg.waypoints:
+            self.leg.waypoints[-1] = self.target[:2]
+
     def _step(self, obs: Observation) -> Directive:
         cfg = self.config
+        self._follow_anchor(obs)
         reason = self.check_hold(obs)
         if reason:
             self.fail(reason)
@@ -287,7 +329,7 @@ class GoToWithBox(GoTo):
         # The box sweeps a disc reaching its far face ahead of the pelvis.
         hand_x = self.grip.carry_forward
         self.footprint = max(self.body.footprint_radius, hand_x + self.box_depth / 2)
-        super()._start(obs, GoToParams(params.target))
+        super()._start(obs, GoToParams(params.target, params.anchor))
 
     def arms(self, obs: Observation) -> dict:
         hands = hold_hands(self.box_width, self.grip)
@@ -301,6 +343,23 @@ class GoToWithBox(GoTo):
                 f"(box {self.box_width * 100:.0f} cm)"
             )
         return None
+
+
+def _relative(pose: Pose, frame: Pose) -> np.ndarray:
+    """``pose`` expressed in ``frame`` (both planar, in the same world)."""
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    dx, dy = pose[0] - frame[0], pose[1] - frame[1]
+    return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(pose[2] - frame[2])])
+
+
+def _compose(frame: Pose, local: np.ndarray) -> Pose:
+    """The world pose of ``local`` given in ``frame``."""
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    return (
+        frame[0] + c * local[0] - s * local[1],
+        frame[1] + s * local[0] + c * local[1],
+        wrap_angle(frame[2] + local[2]),
+    )
 
 
 def _clip(value: float, limit: float) -> float:

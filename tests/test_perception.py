@@ -9,6 +9,7 @@ import pytest
 from pydantic import ValidationError
 
 from hanoi_tamp.planning.state import SymbolicState
+from hanoi_tamp.world.localization import PoseFilter
 from hanoi_tamp.world.perception import (
     GroundTruth,
     Perception,
@@ -357,3 +358,42 @@ def test_a_held_box_is_let_go_once_the_hands_close_on_nothing():
     with pytest.raises(PerceptionError, match="b1"):  # not held: where is it?
         dropped.perceive()
     assert dropped.session.held_box is None
+
+
+# --- the pose estimate ----------------------------------------------------------------------
+
+
+def test_pose_filter_averages_noisy_fixes_and_trusts_odometry_by_its_variance():
+    rng = np.random.default_rng(3)
+    truth = np.array([1.0, -0.5, 0.3])
+    pose_filter = PoseFilter((1.0, -0.5, 0.3))
+    pose_filter.predict(np.array([0.0, 0.0, 0.0]), np.array([0.05, 0.05, 0.05]) ** 2)
+    fix_std = np.array([0.02, 0.02, 0.03])
+    for _ in range(100):
+        pose_filter.correct(truth + rng.normal(0.0, fix_std), fix_std**2)
+    error = pose_filter.pose - truth
+    assert np.all(np.abs(error) < 0.4 * fix_std)  # 100 fixes: std / 10 expected
+    assert np.all(pose_filter.std < 0.2 * fix_std)
+    # A step moves the estimate in the base frame and widens it.
+    before, start = pose_filter.std.copy(), pose_filter.pose
+    pose_filter.predict(np.array([0.1, 0.0, 0.0]), np.array([1e-4, 1e-4, 1e-4]))
+    assert pose_filter.pose[0] == pytest.approx(start[0] + 0.1 * math.cos(start[2]))
+    assert np.all(pose_filter.std > before)
+
+
+def test_filtered_localization_beats_jumping_to_each_fix():
+    towers = {"l1": (-5.5, 0.0, 0.0)}  # comes into range half-way through a 3 m walk
+    errors = {"filter": [], "reset": []}
+    for mode in errors:
+        config = PerceptionConfig(dropout_prob=0.0, localization=mode)
+        for seed in range(20):
+            perception = Perception(config, np.random.default_rng(seed))
+            perception.reset(truth_at(yaw=math.pi, boxes={}, towers=towers))
+            for step in range(1, 191):  # 150 steps of 2 cm, then 40 updates standing
+                x = -0.02 * min(step, 150)
+                truth = truth_at(x=x, yaw=math.pi, boxes={}, towers=towers, time=0.1 * step)
+                percept = perception.update(truth)
+            assert percept.localized
+            errors[mode].append(xy_error(percept, truth))
+    rms = {k: math.sqrt(float(np.mean(np.square(v)))) for k, v in errors.items()}
+    assert rms["filter"] < 0.4 * rms["reset"]

@@ -274,3 +274,33 @@ def test_place_on_the_floor_hinges_fully_with_the_pelvis_raised_for_higher_hands
     assert full.shift == pytest.approx(G1_BODY.hinge_shift)  # the pelvis back, knees back
     assert full.base_height + full.hand_z == pytest.approx(0.30)  # the hands stay put
     assert full.base_height > G1_BODY.hinge_height  # straighter legs instead
+
+
+class DriftingRobot(KinematicRobot):
+    """A kinematic robot whose pose estimate is off by a constant shift once it moves; the box
+    it sees is shifted the same way (relative poses stay exact, as with a tag in view)."""
+
+    def __init__(self, box: BoxObservation, shift=(0.08, -0.05), **kwargs):
+        super().__init__(**kwargs)
+        self.box, self.shift = box, np.array([*shift, 0.0])
+
+    def observe(self) -> Observation:
+        offset = self.shift if self.t > 0.0 else np.zeros(3)
+        seen = BoxObservation(
+            self.box.name, self.box.pos + offset, self.box.yaw, self.box.size, True, 0.0
+        )
+        return _obs(self.t, tuple(self.pose + offset), boxes={"b1": seen})
+
+
+@pytest.mark.parametrize("anchored", [False, True])
+def test_goto_tied_to_a_seen_box_cancels_the_pose_estimates_drift(anchored):
+    box = BoxObservation("b1", np.array([1.6, 0.0, 0.66]), 0.0, np.full(3, 0.24))
+    target = (1.2, 0.0, 0.0)
+    robot = DriftingRobot(box)
+    status = run(GoTo(), robot, GoToParams(target, anchor="b1" if anchored else None))
+    assert status.status is SkillStatus.SUCCESS
+    true_error = math.dist(robot.pose[:2], target[:2])
+    if anchored:
+        assert true_error < 0.03  # the target followed the box, drift and all
+    else:
+        assert true_error > 0.07  # the believed pose arrived; the true one is off by the shift

@@ -8,8 +8,10 @@ action; the skill classes themselves come from a :data:`SkillSet` (kind →
 ==============================  ==================  ====================================
 action                          skill kind          parameters
 ==============================  ==================  ====================================
-``locomotion(from, to)``        ``goto``            ``target``: standoff pose at ``to``
-  … while holding a box         ``goto_with_box``   ``target``, ``box``, its width/depth
+``locomotion(from, to)``        ``goto``            ``target``: standoff pose at ``to``;
+                                                    ``anchor``: the top box there, if seen
+  … while holding a box         ``goto_with_box``   ``target``, ``anchor``, ``box``, its
+                                                    width/depth
 ``pickup(box, loc)``            ``pickup``          ``box``
 ``unstack(box, under, loc)``    ``pickup``          ``box``
 ``putdown(box, loc)``           ``place``           ``box``, ``location`` (the tower)
@@ -120,6 +122,12 @@ def goto_target(
     return tuple(pose)
 
 
+def goto_anchor(to: str, view: WorldView) -> str | None:
+    """The perceived box a walk to ``to`` is tied to: the top of the stack there (not held)."""
+    stack = [b for b in view.state.towers.get(to, []) if b != view.state.holding]
+    return stack[-1] if stack and stack[-1] in view.boxes else None
+
+
 def _carry_extent(view: WorldView, box: str) -> tuple[float, float]:
     """(width between the hands, depth along the heading) of a held box."""
     size = _box_size(view, box)
@@ -141,11 +149,13 @@ def ground(
     name, args = action.name, action.args
     if name == "locomotion":
         target = tuple(round(v, 4) for v in goto_target(args[1], view, next_actions, standoff))
+        anchor = goto_anchor(args[1], view)
         held = view.state.holding
         if held is None:
-            return SkillCall("goto", {"target": target}, action)
+            return SkillCall("goto", {"target": target, "anchor": anchor}, action)
         width, depth = _carry_extent(view, held)
-        params = {"target": target, "box": held, "box_width": width, "box_depth": depth}
+        params = {"target": target, "anchor": anchor, "box": held}
+        params |= {"box_width": width, "box_depth": depth}
         return SkillCall("goto_with_box", params, action)
     if name in ("pickup", "unstack"):
         if args[0] not in view.boxes:

@@ -18,9 +18,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+
+from hanoi_tamp.world.localization import PoseFilter, ResetLocalizer
 
 # occluded(camera_pos, point, box_name) -> True when the line of sight is blocked; box_name is
 # None for a tower tag.  Given by the backend (a MuJoCo ray cast); None means never occluded.
@@ -140,6 +143,11 @@ class PerceptionConfig(BaseModel):
     odom_yaw_drift_per_m: float = Field(
         0.01, ge=0.0, description="rad, yaw std after 1 m travelled"
     )
+    localization: Literal["filter", "reset"] = Field(
+        "filter",
+        description="how the pose estimate uses tower-tag fixes: 'filter' fuses them with "
+        "odometry (a Kalman filter), 'reset' jumps to each fix",
+    )
 
 
 # --- beliefs ------------------------------------------------------------------------------
@@ -251,9 +259,11 @@ class Perception:
       tower's base, so a tower covered by a stack still counts as seen when its point is in
       view and unoccluded.  ``omniscient`` skips all of these tests.
     * Between updates the believed base pose integrates the true planar displacement (in the
-      previous base frame) plus odometry noise.  When a tower tag is detected, the base pose
-      is reset to the true pose plus the tag noise of the closest detected tower (a model of
-      tag-based localization), discarding the drift accumulated so far.
+      previous base frame) plus odometry noise.  When a tower tag is detected, the closest
+      detected tower gives a pose fix: the true pose plus that tag's noise.  The robot's
+      estimator (:mod:`hanoi_tamp.world.localization`) fuses fixes with odometry in a Kalman
+      filter, whose noise model is this configuration's; ``localization="reset"`` instead
+      jumps to each fix, discarding the drift accumulated so far and keeping the fix's noise.
     * A detection is the true pose plus range-dependent noise, expressed in the world through
       the believed base pose: the believed world is the true one moved by the planar error
       ``believed_base * true_base^-1``, the same for boxes, towers and the base, so relative
@@ -274,6 +284,7 @@ class Perception:
         self.rng = rng
         self.occluded = occluded
         self._belief: np.ndarray | None = None  # believed base (x, y, yaw)
+        self._localizer: ResetLocalizer | None = None
         self._last_true = np.zeros(3)
         self._boxes: dict[str, BoxBelief] = {}
         self._towers: dict[str, TowerBelief] = {}
@@ -294,6 +305,8 @@ class Perception:
         """
         self._last_true = _pose_2d(truth.base_pos, truth.base_quat)
         self._belief = self._last_true.copy()
+        exact = self.config.noise_free or self.config.localization == "reset"
+        self._localizer = (ResetLocalizer if exact else PoseFilter)(tuple(self._belief))
         self._boxes = {}
         self._size_error = {}
         self._known_boxes = sorted(truth.boxes)
@@ -371,12 +384,8 @@ class Perception:
         )
         step[:2] += self._noise(pos_std, 2)
         step[2] += self._noise(yaw_std)
-        bx, by, byaw = self._belief
-        cb, sb = math.cos(byaw), math.sin(byaw)
-        self._belief = np.array(
-            [bx + cb * step[0] - sb * step[1], by + sb * step[0] + cb * step[1], byaw + step[2]]
-        )
-        self._belief[2] = wrap_angle(self._belief[2])
+        self._localizer.predict(step, np.array([pos_std**2, pos_std**2, yaw_std**2]))
+        self._belief = self._localizer.pose
         self._last_true = true_pose
 
     def _observe(self, truth: GroundTruth, localize: bool, dropouts: bool) -> Percept:
@@ -395,9 +404,11 @@ class Perception:
         localized = localize and bool(tower_hits)
         if localized:
             pos_std, yaw_std = self._tag_std(min(tower_hits.values()))
-            self._belief = true_pose.copy()
-            self._belief[:2] += self._noise(pos_std, 2)
-            self._belief[2] = wrap_angle(self._belief[2] + self._noise(yaw_std))
+            fix = true_pose.copy()
+            fix[:2] += self._noise(pos_std, 2)
+            fix[2] = wrap_angle(fix[2] + self._noise(yaw_std))
+            self._localizer.correct(fix, np.array([pos_std**2, pos_std**2, yaw_std**2]))
+            self._belief = self._localizer.pose
 
         # The planar error that maps the true world into the believed one.
         err_yaw = wrap_angle(self._belief[2] - true_pose[2])

@@ -247,7 +247,7 @@ camera:
     - 0.06
     - 0.0
     - 0.43
-  pitch: 0.6
+  pitch: 0.8
 standing_pose:
   left_hip_pitch_joint: -0.31
   left_knee_joint: 0.67
@@ -286,6 +286,10 @@ sources:
     with them the grip on a box is the palms', not the wrists'
   contact_torsional_friction: the rubber palm meets a box face over a patch ~4-5 cm across (friction ~1);
     2/3 x 0.045 m x 1 = 0.03 m
+  camera: 'mount on the torso link near the head camera; pitched 0.8 rad down (was 0.6) so that with the
+    1.2 rad vertical field of view a tower''s floor marker stays in view at the standoff, 0.4-0.5 m away
+    (at 0.6 it left the image ~0.5 m out, and the last ~10 cm of a walk ran on drifting odometry:
+    skill bench GoTo to empty towers 2.7-8.6 cm off, against 2.4-5.9 cm at 0.8)'
   feet: sole centre of the four foot contact spheres, 3.5 cm ahead of and below the ankle site
   fall: pelvis below 0.45 m (standing 0.757, deepest squat ~0.54) or tilted beyond 1.45 rad (reaching
     a floor box hinges the pelvis forward ~1.25 rad); any link but the feet and hands on the floor also counts
