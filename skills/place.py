@@ -39,12 +39,22 @@ class PlaceConfig:
     release_gap: float = 0.005  # m above the support at release
     contact_lag: float = 0.01  # m the hands lag their height target once the box rests
     max_drop: float = 0.04  # m the box may fall when the hands cannot go low enough
+    # N the feet's total load may fall below its level at the start of lowering before the
+    # box counts as resting: the support takes the box's weight (~20-30 N) and any push
+    # (traced: a box that hung lower than seen met the floor while the body came down, the
+    # hands pressed on, the feet lost 140 N and the G1 tipped over backwards)
+    unload: float = 20.0
+    load_window: float = 0.5  # s at the start of lowering over which the feet's load is taken
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
     descend_time: float = 4.0  # s to set the box down
     release_time: float = 1.0  # s to open the hands
     withdraw_time: float = 2.0  # s to draw the open hands back
     rise_time: float = 2.5  # s to stand up
+    # m outside the box's faces the empty hands are held, forwards at chest height, while
+    # standing up (traced: rising from the floor hinge with the arms let go, they swung
+    # back and the G1 tipped over backwards; held forwards, it stood)
+    rise_hands_open: float = 0.10
     step_back: float = 0.30  # m to step back from the stack
     step_back_speed: float = 0.10  # m/s
     verify_wait: float = 3.0  # s to wait for a fresh detection of the placed box
@@ -82,10 +92,12 @@ class Place(ManipulationSkill):
         self.step_back_from: tuple[float, float] | None = None
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
         self._sent: dict | None = None  # the hand targets sent on the last descend tick
+        self._load: list[float] = []  # the feet's total load early in the lowering (N)
 
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
         self.params = params
+        self._load = []
         self._enter("plan", obs)
 
     @property
@@ -167,6 +179,7 @@ class Place(ManipulationSkill):
                 return self.hold_directive(obs)
             self._start_approach(obs, distance)
             return self.hold_directive(obs)
+        self._load = []
         self._enter("lower", obs)
         return self._phase_lower(obs)
 
@@ -192,6 +205,19 @@ class Place(ManipulationSkill):
         box = obs.boxes.get(self.params.box)
         return None if box is None or box.age > self.config.fresh else box
 
+    def _support_took_load(self, obs: Observation) -> bool:
+        """The feet carry less than they did early in the lowering: the box rests on something.
+
+        Needs foot force sensors (``proprio.foot_force``); without them, never."""
+        forces = obs.proprio.foot_force
+        if not forces:
+            return False
+        total = float(sum(forces.values()))
+        if self.phase == "lower" and self._in_phase(obs) < self.config.load_window:
+            self._load.append(total)
+            return False
+        return bool(self._load) and total < float(np.mean(self._load)) - self.config.unload
+
     def _start_approach(self, obs: Observation, distance: float) -> None:
         x, y, _ = self.params.location
         heading = obs.base_pose[2] + self._target_in_base(obs)[1]
@@ -208,7 +234,7 @@ class Place(ManipulationSkill):
         clear = posture.hand_z + cfg.clearance
         # The pelvis goes down; the box moves over the target with its bottom clear.
         hands = self._hands(centre, yaw, clear, self.grip.squeeze)
-        if self._seen_resting(obs):
+        if self._support_took_load(obs) or self._seen_resting(obs):
             # Already down (it hung lower than measured): let go here; pressing it into the
             # floor, the robot leaned on it and fell forwards when the hands opened.
             self._enter("release", obs)
@@ -230,7 +256,8 @@ class Place(ManipulationSkill):
         last = self._sent or sent
         lag = float(np.mean([obs.diagnostics.hands[s][2] - last[s][2] for s in sent]))
         self._sent = sent
-        if self._in_phase(obs) > cfg.descend_time or (alpha > 0.1 and lag > cfg.contact_lag):
+        resting = (alpha > 0.1 and lag > cfg.contact_lag) or self._support_took_load(obs)
+        if self._in_phase(obs) > cfg.descend_time or resting:
             self._enter("release", obs)
             self.release_at = (centre, yaw, measured_hand_z(obs))
         return self._posture(obs, posture, sent, servo=False)
@@ -260,10 +287,17 @@ class Place(ManipulationSkill):
         return self._posture(obs, self.posture, hands, servo=False)
 
     def _phase_rise(self, obs: Observation) -> Directive:
-        if self._in_phase(obs) > self.config.rise_time:
+        cfg, grip = self.config, self.grip
+        if self._in_phase(obs) > cfg.rise_time:
             self.step_back_from = obs.base_pose[:2]
             self._enter("step back", obs)
-        return Directive(stand=True, base_height=self.body.nominal_height, base_pitch=0.0)
+            return Directive(stand=True)
+        hands = squeeze_hands(
+            self.width, grip.carry_forward, grip.carry_height, -cfg.rise_hands_open
+        )
+        return Directive(
+            stand=True, base_height=self.body.nominal_height, base_pitch=0.0, hands=hands
+        )
 
     def _phase_step_back(self, obs: Observation) -> Directive:
         cfg = self.config

@@ -304,3 +304,20 @@ def test_goto_tied_to_a_seen_box_cancels_the_pose_estimates_drift(anchored):
         assert true_error < 0.03  # the target followed the box, drift and all
     else:
         assert true_error > 0.07  # the believed pose arrived; the true one is off by the shift
+
+
+def _loaded(t: float, total: float) -> Observation:
+    obs = _obs(t)
+    obs.proprio.foot_force = {"left": total / 2, "right": total / 2}
+    return obs
+
+
+def test_place_tells_the_box_rests_from_the_feet_losing_load():
+    place = Place()
+    place.phase, place.since = "lower", 0.0
+    for k in range(25):  # the first 0.5 s of lowering: the load with the box held
+        assert not place._support_took_load(_loaded(0.02 * k, 360.0 + (k % 3)))
+    assert not place._support_took_load(_loaded(1.0, 350.0))  # sway, not a support
+    assert place._support_took_load(_loaded(1.2, 330.0))  # the floor took the box
+    # Without foot force sensors there is no such signal.
+    assert not Place()._support_took_load(_obs(1.2))
