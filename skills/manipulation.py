@@ -78,6 +78,9 @@ class ManipulationSkill(Skill):
             # and its knees push a box on the floor away (bending first tips it backwards).
             share = min(1.0, self._in_phase(obs) / (BEND_LEAD * bend_time(posture)))
             height = self.body.nominal_height + share * (height - self.body.nominal_height)
+        elif self.phase == "lower" and self.config.squat_time > 0.0:
+            share = min(1.0, self._in_phase(obs) / self.config.squat_time)
+            height = self.body.nominal_height + share * (height - self.body.nominal_height)
         return Directive(
             stand=True,
             base_height=height,

@@ -60,6 +60,10 @@ class PickupConfig:
     look_down_pitch: float = 0.4  # rad of torso pitch to look down
     fresh: float = 0.5  # s; a detection older than this is not fresh
     lower_time: float = 3.0  # s to lower and bring the open hands beside the box
+    # s over which the pelvis goes down into a squat (the controller's own ramp takes under
+    # 1 s; traced, Hanoi seed 1003: squatting that fast to 0.52 m for a stack's middle box,
+    # the G1 fell over backwards before its hands reached the box)
+    squat_time: float = 2.0
     reach_time: float = 1.5  # s to bring the open hands level with the box's centre
     squeeze_time: float = 1.5  # s to close the hands and let the grip settle
     raise_time: float = 1.5  # s to raise the squeezed box off its support

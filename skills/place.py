@@ -47,6 +47,8 @@ class PlaceConfig:
     load_window: float = 0.5  # s at the start of lowering over which the feet's load is taken
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
+    squat_time: float = 0.0  # s over which the pelvis goes down into a squat (0: the
+    # controller's own ramp; a slower one is measured for Pickup only)
     descend_time: float = 4.0  # s to set the box down
     release_time: float = 1.0  # s to open the hands
     withdraw_time: float = 2.0  # s to draw the open hands back
