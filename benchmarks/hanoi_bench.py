@@ -55,7 +55,7 @@ class Settings:
     robot: str = "g1"
     base_seed: int = BASE_SEED
     max_sim_time: float = 1800.0
-    max_replans: int = 3
+    max_replans: int = 8
 
 
 @dataclass(frozen=True)

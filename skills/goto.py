@@ -25,7 +25,14 @@ import numpy as np
 
 from skills.base import Observation, Skill, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
-from skills.grip import GripConfig, LossDetector, hand_separation, hold_hands, palms_for
+from skills.grip import (
+    GripConfig,
+    LossDetector,
+    hand_separation,
+    held_palm_pitch,
+    hold_hands,
+    palms_for,
+)
 from skills.routing import plan_route, route_clearance
 from wbc.directive import Directive
 
@@ -322,10 +329,12 @@ class GoToWithBox(GoTo):
         self.box_width = 0.30
         self.box_depth = 0.30
         self.loss = LossDetector(self.grip)
+        self.palm_pitch = self.grip.palm_pitch
 
     def _start(self, obs: Observation, params: GoToWithBoxParams) -> None:
         self.box_width, self.box_depth = params.box_width, params.box_depth
         self.loss = LossDetector(self.grip)
+        self.palm_pitch = held_palm_pitch(obs, self.grip)
         # The box sweeps a disc reaching its far face ahead of the pelvis.
         hand_x = self.grip.carry_forward
         self.footprint = max(self.body.footprint_radius, hand_x + self.box_depth / 2)
@@ -333,7 +342,7 @@ class GoToWithBox(GoTo):
 
     def arms(self, obs: Observation) -> dict:
         hands = hold_hands(self.box_width, self.grip)
-        return {"hands": hands, "palms": palms_for(hands, self.grip)}
+        return {"hands": hands, "palms": palms_for(hands, self.grip, self.palm_pitch)}
 
     def check_hold(self, obs: Observation) -> str | None:
         if self.loss.lost(obs, self.box_width):

@@ -43,11 +43,17 @@ class GripConfig:
     lower, the box tilted in the grip and rested on the box below)."""
     palm_pitch: float | None = 1.2
     """rad the hands' long axes point below horizontal whenever they reach for, hold or set
-    down a box (the controller's ``palms``; ``None`` leaves their orientation free).  Held
-    the same from the hip hinge to the carry, the palms stay flat on the box's side faces
-    and the box keeps its level between them (measured after 8 floor pickups: tilt 2-24°
-    at 1.2 rad, 7-40° at 0.9, 33-73° free; at 0.6 the forearms, not the palms, held the
-    box)."""
+    down a box taken with a hip hinge (a box on the floor; the controller's ``palms``;
+    ``None`` leaves their orientation free).  Held the same from the hip hinge to the
+    carry, the palms stay flat on the box's side faces and the box keeps its level between
+    them (measured after 8 floor pickups: tilt 2-24° at 1.2 rad, 7-40° at 0.9, 33-73°
+    free; at 0.6 the forearms, not the palms, held the box)."""
+    palm_pitch_squat: float | None = 0.6
+    """the same for a box taken standing or squatting (on a stack or a support): the hand
+    then points along the arm, which reaches furthest that way (traced on Hanoi seed
+    1000: at 1.2 rad the hands stopped 5 cm short of the stack's top box's centre, held
+    it behind its centre and it turned 44° in the carry; at 0.6 they reached it and it
+    turned 13°)."""
     lost_debounce: float = 0.2
     """s the hands must stay closed before the box counts as lost."""
 
@@ -63,19 +69,38 @@ def open_margin(grip: GripConfig, hinged: bool) -> float:
     return grip.hinge_open_margin if hinged else grip.open_margin
 
 
-def palms_for(hands: dict, grip: GripConfig) -> tuple[float, float] | None:
-    """The directive's palm orientation for both-hand targets: the grip's pitch, the palms
-    facing each other along the line between the targets (a turned box's faces)."""
-    if grip.palm_pitch is None or set(hands) != {"left", "right"}:
+def palms_for(
+    hands: dict, grip: GripConfig, pitch: float | None = None
+) -> tuple[float, float] | None:
+    """The directive's palm orientation for both-hand targets: ``pitch`` (by default the
+    grip's), the palms facing each other along the line between the targets (a turned
+    box's faces)."""
+    pitch = grip.palm_pitch if pitch is None else pitch
+    if grip.palm_pitch is None or pitch is None or set(hands) != {"left", "right"}:
         return None
     dx, dy = np.asarray(hands["left"][:2], float) - np.asarray(hands["right"][:2], float)
-    return (grip.palm_pitch, float(np.arctan2(-dx, dy)))
+    return (pitch, float(np.arctan2(-dx, dy)))
 
 
-def carry_directive(width: float, grip: GripConfig, **components) -> Directive:
-    """Standing or walking (``components``) with a box ``width`` wide held for carrying."""
+def held_palm_pitch(obs: Observation, grip: GripConfig) -> float | None:
+    """The palm pitch a box in the hands was taken with: of the grip's two, the one nearer
+    the hands' measured pitch (a held box turns with the palms, so skills that take over
+    a held box keep its pitch)."""
+    choices = [p for p in (grip.palm_pitch, grip.palm_pitch_squat) if p is not None]
+    measured = obs.diagnostics.palm_pitch
+    if not choices or set(measured) != {"left", "right"}:
+        return grip.palm_pitch
+    mean = float(np.mean(list(measured.values())))
+    return min(choices, key=lambda p: abs(p - mean))
+
+
+def carry_directive(
+    width: float, grip: GripConfig, pitch: float | None = None, **components
+) -> Directive:
+    """Standing or walking (``components``) with a box ``width`` wide held for carrying,
+    the palms at ``pitch`` (by default the grip's)."""
     hands = hold_hands(width, grip)
-    return Directive(hands=hands, palms=palms_for(hands, grip), **components)
+    return Directive(hands=hands, palms=palms_for(hands, grip, pitch), **components)
 
 
 def hold_hands(width: float, grip: GripConfig) -> dict:

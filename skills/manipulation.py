@@ -43,6 +43,7 @@ class ManipulationSkill(Skill):
         self.approach: GoTo | None = None
         self.loss = LossDetector(self.grip)
         self.servo = HandServo()
+        self.palm_pitch = self.grip.palm_pitch  # the pitch this skill holds the palms at
 
     def _enter(self, phase: str, obs: Observation) -> None:
         self.phase, self.since = phase, obs.time
@@ -86,7 +87,7 @@ class ManipulationSkill(Skill):
             base_height=height,
             base_pitch=posture.base_pitch,
             hands=hands,
-            palms=palms_for(hands, self.grip),
+            palms=palms_for(hands, self.grip, self.palm_pitch),
         )
 
 

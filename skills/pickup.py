@@ -105,7 +105,7 @@ class Pickup(ManipulationSkill):
 
     def hold_directive(self, obs: Observation) -> Directive:
         if self.status.status.value == "success" and self.grasp is not None:
-            return carry_directive(self.grasp.width, self.grip, stand=True)
+            return carry_directive(self.grasp.width, self.grip, self.palm_pitch, stand=True)
         if self.posture is not None and self.phase in ("squeeze", "lift"):
             # Failed holding on: put the hands down gently at the current height.
             return Directive(stand=True, base_height=self.posture.base_height)
@@ -164,6 +164,8 @@ class Pickup(ManipulationSkill):
             self.fail(f"target unreachable: {error}")
             return Directive(stand=True)
         self.grasp = grasp
+        hinged = self.posture.hinged
+        self.palm_pitch = self.grip.palm_pitch if hinged else self.grip.palm_pitch_squat
         distance = self._standoff(obs, grasp, floor=self.posture.hinged)
         if self.posture.hinged and abs(grasp.yaw) > cfg.max_yaw_floor and self.approach is None:
             self._start_approach(obs, grasp, distance)
@@ -279,5 +281,5 @@ class Pickup(ManipulationSkill):
             base_height=height,
             base_pitch=start.base_pitch * (1 - rise),
             hands=self.servo.command(obs, hands),
-            palms=palms_for(hands, self.grip),
+            palms=palms_for(hands, self.grip, self.palm_pitch),
         )

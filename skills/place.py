@@ -19,7 +19,13 @@ import numpy as np
 from skills.base import Observation, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
-from skills.grip import GripConfig, carry_directive, open_margin, squeeze_hands
+from skills.grip import (
+    GripConfig,
+    carry_directive,
+    held_palm_pitch,
+    open_margin,
+    squeeze_hands,
+)
 from skills.manipulation import ManipulationSkill
 from skills.reach import Posture, ReachError, posture_for
 from skills.standoff import stack_depth, standoff_distance
@@ -100,6 +106,7 @@ class Place(ManipulationSkill):
     def _start(self, obs: Observation, params: PlaceParams) -> None:
         self.params = params
         self._load = []
+        self.palm_pitch = held_palm_pitch(obs, self.grip)
         self._enter("plan", obs)
 
     @property
@@ -108,7 +115,7 @@ class Place(ManipulationSkill):
 
     def hold_directive(self, obs: Observation) -> Directive:
         if self.phase in ("plan", "approach", "lower", "descend"):
-            return carry_directive(self.width, self.grip, stand=True)
+            return carry_directive(self.width, self.grip, self.palm_pitch, stand=True)
         return Directive(stand=True)
 
     def _step(self, obs: Observation) -> Directive:

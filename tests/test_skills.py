@@ -248,6 +248,33 @@ def test_palms_face_each_other_along_the_line_between_the_hands():
     assert palms_for(hands, GripConfig(palm_pitch=0.7)) == pytest.approx((0.7, yaw))
     assert palms_for(hands, GripConfig(palm_pitch=None)) is None
     assert palms_for({"left": hands["left"]}, GripConfig(palm_pitch=0.7)) is None
+    assert palms_for(hands, GripConfig(palm_pitch=0.7), pitch=0.5) == pytest.approx((0.5, yaw))
+
+
+def test_a_held_box_keeps_the_palm_pitch_it_was_taken_with():
+    from skills.grip import held_palm_pitch
+
+    grip = GripConfig(palm_pitch=1.2, palm_pitch_squat=0.6)
+    obs = _obs(hands={"left": np.zeros(3), "right": np.zeros(3)})
+    obs.diagnostics.palm_pitch = {"left": 0.72, "right": 0.65}  # pushed a little by the box
+    assert held_palm_pitch(obs, grip) == 0.6
+    obs.diagnostics.palm_pitch = {"left": 1.05, "right": 1.1}
+    assert held_palm_pitch(obs, grip) == 1.2
+    assert held_palm_pitch(_obs(), grip) == 1.2  # nothing measured: the hinge grip's
+
+
+def test_pickup_takes_a_stacked_box_with_the_squat_pitch_and_a_floor_box_with_the_hinge_pitch():
+    grip = GripConfig(palm_pitch=1.2, palm_pitch_squat=0.6)
+    for z, pitch in ((0.66, 0.6), (0.14, 1.2)):
+        box = BoxObservation("b1", np.array([0.45, 0.0, z]), 0.0, np.full(3, 0.26))
+        pickup = Pickup(grip=grip)
+        obs = _obs(boxes={"b1": box})
+        pickup.start(obs, PickupParams("b1"))
+        for _ in range(3):
+            directive = pickup.step(obs)
+        assert pickup.palm_pitch == pitch
+        if directive.palms is not None:
+            assert directive.palms[0] == pytest.approx(pitch)
 
 
 def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():

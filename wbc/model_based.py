@@ -298,6 +298,11 @@ class ModelBasedWBC(WholeBodyController):
         base = self.estimator.state.pos
         return self._heading_rotation().T @ (self.robot.hand_point(side) - base)
 
+    def _palm_pitch(self, side: str) -> float:
+        """The measured pitch of a hand's long axis below horizontal (as in ``palms``)."""
+        rot = self._heading_rotation().T @ self.robot.data.xmat[self.robot.hand[side]].reshape(3, 3)
+        return float(np.arcsin(np.clip(-rot[2, 0], -1.0, 1.0)))
+
     # --- the tick -----------------------------------------------------------
     def step(self, proprio: Proprioception, directive: Directive) -> JointTargets:
         directive.validate(self._limits)
@@ -499,6 +504,7 @@ class ModelBasedWBC(WholeBodyController):
             base_height=float(base_z),
             base_velocity=state.vel.copy(),
             hands={side: self._hand_in_base(side) for side in ("left", "right")},
+            palm_pitch={side: self._palm_pitch(side) for side in ("left", "right")},
         )
         if solution is None:
             diag.qp_status, diag.fallback = "infeasible: holding the last targets", True

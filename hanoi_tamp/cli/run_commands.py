@@ -144,7 +144,7 @@ def run_command(
     ] = DEFAULT_ROBOT,
     trace: Annotated[Path | None, typer.Option(help="write a JSON Lines trace here")] = None,
     video: Annotated[Path | None, typer.Option(help="record an MP4 here (physics only)")] = None,
-    max_replans: Annotated[int, typer.Option(min=0, help="replan budget")] = 3,
+    max_replans: Annotated[int, typer.Option(min=0, help="replan budget")] = 8,
     max_sim_time: Annotated[float, typer.Option(help="simulated seconds before giving up")] = 1800,
     world: Annotated[
         str, typer.Option(help="mujoco (physics) or symbolic (fast stand-in, no physics)")

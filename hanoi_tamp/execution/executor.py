@@ -71,7 +71,10 @@ class ExecutionConfig:
     """Knobs of the executor (simulated seconds unless noted)."""
 
     planner: str = DEFAULT_PLANNER
-    max_replans: int = 3
+    max_replans: int = 8
+    """Replans per episode.  A 3-box Hanoi runs 28 skills, and a box set down a few cm
+    off target or a grip that slipped each costs one (traced, Hanoi seed 1007: a budget
+    of 3 ended the episode standing, after two off-target places and a slipped grip)."""
     condition_wait: float = 1.0
     """How long a precondition may take to be perceived before it counts as failed."""
     effect_wait: float = 2.0
