@@ -53,6 +53,12 @@ class PlaceConfig:
     load_window: float = 0.5  # s at the start of lowering over which the feet's load is taken
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
+    # m; Place squats no lower than this (the hands reach lower, pitched): squatting to
+    # 0.52 m to set a box on a low stack, the rising knees hit the held box's bottom
+    # (traced: 69 N on a knee link, Hanoi seed 1003) and the G1 fell over backwards;
+    # at 0.60 and 0.63 the knees still pressed on the box and it fell rising, at 0.66 it
+    # set the box down, stood up and stepped back
+    squat_height: float = 0.66
     squat_time: float = 0.0  # s over which the pelvis goes down into a squat (0: the
     # controller's own ramp; a slower one is measured for Pickup only)
     descend_time: float = 4.0  # s to set the box down
@@ -101,11 +107,13 @@ class Place(ManipulationSkill):
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
         self._sent: dict | None = None  # the hand targets sent on the last descend tick
         self._load: list[float] = []  # the feet's total load early in the lowering (N)
+        self.released = False  # the hands have let go of the box (read by the executor)
 
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
         self.params = params
         self._load = []
+        self.released = False
         self.palm_pitch = held_palm_pitch(obs, self.grip)
         self._enter("plan", obs)
 
@@ -162,7 +170,7 @@ class Place(ManipulationSkill):
         offset = self._grip_offset(obs)
         try:
             if offset is None:
-                self.posture = posture_for(centre_height, self.body, float(self.size[2]))
+                self.posture = posture_for(centre_height, self._squat_body, float(self.size[2]))
             else:
                 # The hands go where the box, as it hangs in them, rests on the support;
                 # no lower than they reach (the box then drops the rest of the way).
@@ -170,7 +178,7 @@ class Place(ManipulationSkill):
                 lowest = self.body.hinge_height + self.body.hinge_hand_low
                 if hands < lowest and hands > lowest - cfg.max_drop:
                     hands = lowest
-                self.posture = posture_for(hands, self.body)
+                self.posture = posture_for(hands, self._squat_body)
         except ReachError as error:
             self.fail(f"target unreachable: {error}")
             return self.hold_directive(obs)
@@ -191,6 +199,12 @@ class Place(ManipulationSkill):
         self._load = []
         self._enter("lower", obs)
         return self._phase_lower(obs)
+
+    @property
+    def _squat_body(self) -> BodyGeometry:
+        """The body with Place's squat limit (see ``PlaceConfig.squat_height``)."""
+        low = max(self.body.min_height, self.config.squat_height)
+        return dataclasses.replace(self.body, min_height=low)
 
     def _grip_offset(self, obs: Observation) -> float | None:
         """How far above the held box's centre the hands are (m), from a fresh detection.
@@ -273,6 +287,7 @@ class Place(ManipulationSkill):
 
     def _phase_release(self, obs: Observation) -> Directive:
         cfg = self.config
+        self.released = True
         centre, yaw, hand_z = self.release_at
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.release_time))
         margin = open_margin(self.grip, self.posture.hinged)

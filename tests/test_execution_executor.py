@@ -214,3 +214,20 @@ def test_unseen_boxes_at_the_start_make_the_robot_look_around():
     result = Executor(world, goal, symbolic_skills(world)).run()
     assert result.success, result.reason
     assert result.skills[0].action == "(locomotion here look)"
+
+
+def test_a_place_that_let_go_and_then_failed_leaves_the_hands_empty():
+    from types import SimpleNamespace
+
+    from hanoi_tamp.execution.executor import RunningSkill
+    from hanoi_tamp.execution.grounding import SkillCall
+
+    world = SymbolicWorld.from_instance(INSTANCE)
+    executor = Executor(world, EpisodeGoal.from_problem(hanoi_problem(3)), symbolic_skills(world))
+    put = GroundAction("putdown", ("b1", "l3"))
+    call = SkillCall("place", {"box": "b1"}, put, releases="b1")
+    for released, held_after in ((False, "b1"), (True, None)):
+        world.held_box = "b1"
+        running = RunningSkill(SimpleNamespace(released=released), call, 0.0, 60.0, 1)
+        executor.ctx.end_skill(running, "failure", "box b1 came to rest 7 cm from the target")
+        assert world.held_box == held_after
