@@ -275,13 +275,13 @@ class ExecutionContext:
                 self.world.held_box = call.grasps
             if call.releases:
                 self.world.held_box = None
+            if call.action.name == "locomotion":
+                self._at = (call.action.args[1], tuple(call.params["target"]))
         elif call.releases and getattr(running.skill, "released", False):
             # A Place that let go and then failed (its check found the box off target):
             # the hands are empty, whatever the check said (traced: the replan still
             # believed the box held and two more Places failed at once on empty hands).
             self.world.held_box = None
-            if call.action.name == "locomotion":
-                self._at = (call.action.args[1], tuple(call.params["target"]))
         elif outcome == "timeout":
             self.last_skill = None  # a stalled skill must not keep acting while the robot waits
         self.invocations.append(
