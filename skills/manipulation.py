@@ -74,13 +74,12 @@ class ManipulationSkill(Skill):
         if servo:
             hands = self.servo.command(obs, hands)
         height = posture.base_height
-        if posture.hinged and self.phase == "lower":
-            # Lower the pelvis no faster than the hips bend: lowering it first is a squat,
-            # and its knees push a box on the floor away (bending first tips it backwards).
-            share = min(1.0, self._in_phase(obs) / (BEND_LEAD * bend_time(posture)))
-            height = self.body.nominal_height + share * (height - self.body.nominal_height)
-        elif self.phase == "lower" and self.config.squat_time > 0.0:
-            share = min(1.0, self._in_phase(obs) / self.config.squat_time)
+        # Lowering, the pelvis goes down over a set time: in a hinge no faster than the
+        # hips bend (lowering it first is a squat, and its knees push a box on the floor
+        # away; bending first tips it backwards), in a squat over the config's squat_time.
+        ramp = BEND_LEAD * bend_time(posture) if posture.hinged else self.config.squat_time
+        if self.phase == "lower" and ramp > 0.0:
+            share = min(1.0, self._in_phase(obs) / ramp)
             height = self.body.nominal_height + share * (height - self.body.nominal_height)
         return Directive(
             stand=True,
