@@ -35,6 +35,9 @@ same in both settings too.
    carry starts; the turned case is scenario 1's), picks up the top box
    (b1), holds 1 s, then GoToWithBox to the standoff of l2 or l3 (random),
    then 1 s standing.
+5. ``carry-middle``.  Scenario 4 with the top box left out, so ``b2`` stands on
+   ``b3``: the pickup of a stack's middle box and its carry, the second move of
+   every Hanoi episode (the squat is deepest there, with a box under the knees).
 
 Success is reported twice: by the skill's own status, and by ground truth
 (:func:`pickup_truth`, :func:`place_truth`, :func:`arrival_truth`); a trial
@@ -86,7 +89,7 @@ from rich.table import Table
 from benchmarks import trials
 from benchmarks.trials import rate
 
-SCENARIOS = ("pickup-place", "pickup-floor", "goto", "goto-with-box")
+SCENARIOS = ("pickup-place", "pickup-floor", "goto", "goto-with-box", "carry-middle")
 PICK_SCENARIOS = ("pickup-place", "pickup-floor")  # a Pickup then a Place back
 BENCH_VERSION = 1  # bump when a change makes old trial records incomparable
 
@@ -109,7 +112,13 @@ LIFTED = 0.03  # m above its start height the box must be, held, after Pickup
 UPRIGHT = math.radians(10.0)  # rad of box tilt that still counts as upright
 PLACE_POSITION_TOLERANCE = 0.06  # m (Place's own tolerance)
 PLACE_HEIGHT_TOLERANCE = 0.05  # m
-_STREAM = {"pickup-place": 101, "goto": 202, "goto-with-box": 303, "pickup-floor": 404}
+_STREAM = {
+    "pickup-place": 101,
+    "goto": 202,
+    "goto-with-box": 303,
+    "pickup-floor": 404,
+    "carry-middle": 505,
+}
 
 
 @dataclass(frozen=True)
@@ -546,19 +555,29 @@ def goto_trial(trial: Trial, settings: Settings) -> dict:
     }
 
 
-def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
-    from skills.goto import GoToWithBox, GoToWithBoxParams
-    from skills.standoff import standoff_pose
+def carry_instance(trial: Trial, settings: Settings):
+    """The carry's instance (robot at the start stack), target tower and yaw offset.
 
+    For ``carry-middle`` the top box is left out, so the stack's middle box is on top."""
     rng = trial_rng(trial)
     sampled = base_instance(trial, settings)
+    if trial.scenario == "carry-middle":
+        sampled = sampled.model_copy(update={"boxes": sampled.boxes[1:]})
     offset = float(rng.uniform(-CARRY_YAW_OFFSET, CARRY_YAW_OFFSET))
     name = str(rng.choice([t.name for t in sampled.towers if t.name != sampled.start_tower]))
     start_tower = sampled.tower(sampled.start_tower)
     start = turned_standoff(start_tower, _widest(sampled, start_tower.name), offset)
-    instance = sampled.model_copy(update={"robot_start": start})
+    return sampled.model_copy(update={"robot_start": start}), name, offset
+
+
+def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
+    """Pick the stack's top box and carry it to another tower."""
+    from skills.goto import GoToWithBox, GoToWithBoxParams
+    from skills.standoff import standoff_pose
+
+    instance, name, offset = carry_instance(trial, settings)
     ep = Episode(instance)
-    box = instance.boxes[0].name  # b1, the top of the start stack
+    box = instance.boxes[0].name  # the top of the start stack (b1, or b2 for middle)
     start_z = float(ep.box_pos(box)[2])
     record: dict = {"yaw_offset": offset, "tower": name, "box_centre_height": start_z}
     pickup, run = run_pickup(ep, box, HOLD_AFTER)
@@ -592,6 +611,7 @@ TRIALS = {
     "pickup-floor": pickup_place_trial,
     "goto": goto_trial,
     "goto-with-box": goto_with_box_trial,
+    "carry-middle": goto_with_box_trial,
 }
 
 
@@ -781,7 +801,8 @@ def tables(summary: dict) -> list[Table]:
                 )
                 row("goto", setting, g, extra)
             else:
-                row("pickup (b1 on stack)", setting, s["pickup"])
+                top = "b2 on b3" if scenario == "carry-middle" else "b1 on stack"
+                row(f"pickup ({top})", setting, s["pickup"])
                 g = s["goto_with_box"]
                 extra = (
                     f"{_mean(g['position_error_cm'])} cm, {_mean(g['yaw_error_deg'])}°, "

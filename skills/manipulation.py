@@ -9,6 +9,8 @@ re-enters its planning phase.
 
 from __future__ import annotations
 
+import dataclasses
+
 from skills.base import Observation, Skill
 from skills.body import BodyGeometry
 from skills.goto import GoTo, GoToConfig
@@ -47,6 +49,12 @@ class ManipulationSkill(Skill):
 
     def _enter(self, phase: str, obs: Observation) -> None:
         self.phase, self.since = phase, obs.time
+
+    @property
+    def _squat_body(self) -> BodyGeometry:
+        """The body with the skill's squat limit (its config's ``squat_height``)."""
+        low = max(self.body.min_height, self.config.squat_height)
+        return dataclasses.replace(self.body, min_height=low)
 
     def _in_phase(self, obs: Observation) -> float:
         return obs.time - self.since

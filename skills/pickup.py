@@ -64,6 +64,12 @@ class PickupConfig:
     # 1 s; traced, Hanoi seed 1003: squatting that fast to 0.52 m for a stack's middle box,
     # the G1 fell over backwards before its hands reached the box)
     squat_time: float = 2.0
+    # m, lowest pelvis height to squat to (0: the body's limit); lower, the knees come
+    # forward onto the box below (skill bench carry-middle, b2 off b3: at the G1's
+    # 0.515 m 3 of 6 nominal trials fell as they squatted; at 0.62 m 6 of 6 nominal and
+    # 8 of 8 DR trials picked and carried; at 0.66 m, where the hands grip the box 6 cm
+    # above its centre, one DR carry of 8 dropped it)
+    squat_height: float = 0.62
     reach_time: float = 1.5  # s to bring the open hands level with the box's centre
     squeeze_time: float = 1.5  # s to close the hands and let the grip settle
     raise_time: float = 1.5  # s to raise the squeezed box off its support
@@ -159,7 +165,7 @@ class Pickup(ManipulationSkill):
             )
             return Directive(stand=True)
         try:
-            self.posture = posture_for(float(grasp.centre[2]), self.body, grasp.height)
+            self.posture = posture_for(float(grasp.centre[2]), self._squat_body, grasp.height)
         except ReachError as error:
             self.fail(f"target unreachable: {error}")
             return Directive(stand=True)

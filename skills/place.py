@@ -73,7 +73,13 @@ class PlaceConfig:
     step_back_speed: float = 0.10  # m/s
     verify_wait: float = 3.0  # s to wait for a fresh detection of the placed box
     fresh: float = 0.5  # s; older detections are not fresh
-    position_tolerance: float = 0.06  # m; a placed box further off than this failed
+    # m; a placed box perceived further off than this failed.  The perceived error carries
+    # the pose estimate's: over 20 + 20 Hanoi episodes (0523257, 70 Places) the placed
+    # box was perceived 2.6 cm off its true position (median; 90th percentile 6 cm, most
+    # 8.4 cm), and at 6 cm 9 of the 25 failed checks were of boxes truly within 6 cm, 20
+    # within 10 cm (each failure a pickup again, which often fell).
+    # Still inside the tower's footprint, the next box is set on it where it is seen.
+    position_tolerance: float = 0.10
     height_tolerance: float = 0.05  # m
     timeout: float = 60.0
 
@@ -199,12 +205,6 @@ class Place(ManipulationSkill):
         self._load = []
         self._enter("lower", obs)
         return self._phase_lower(obs)
-
-    @property
-    def _squat_body(self) -> BodyGeometry:
-        """The body with Place's squat limit (see ``PlaceConfig.squat_height``)."""
-        low = max(self.body.min_height, self.config.squat_height)
-        return dataclasses.replace(self.body, min_height=low)
 
     def _grip_offset(self, obs: Observation) -> float | None:
         """How far above the held box's centre the hands are (m), from a fresh detection.

@@ -57,6 +57,19 @@ def test_trials_use_base_seed_plus_index_per_scenario_and_setting():
     assert trials[0].key == "goto/nominal/10"
 
 
+def test_carry_middle_takes_the_middle_box_of_a_two_box_stack():
+    settings = sb.Settings()
+    top, target, _ = sb.carry_instance(sb.Trial("goto-with-box", False, 3), settings)
+    middle, target_m, _ = sb.carry_instance(sb.Trial("carry-middle", False, 3), settings)
+    assert [b.name for b in top.boxes] == ["b1", "b2", "b3"]
+    assert [b.name for b in middle.boxes] == ["b2", "b3"]
+    assert middle.boxes == top.boxes[1:] and middle.towers == top.towers
+    for instance, tower in ((top, target), (middle, target_m)):
+        assert tower != instance.start_tower
+    # the robot stands off the same widest box, at the start tower
+    assert middle.robot_start == pytest.approx(top.robot_start)
+
+
 def test_benchmark_draws_are_seeded_and_the_same_with_and_without_dr():
     a = sb.draw_pickup(sb.trial_rng(sb.Trial("pickup-place", False, 5)))
     b = sb.draw_pickup(sb.trial_rng(sb.Trial("pickup-place", True, 5)))

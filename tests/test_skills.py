@@ -11,7 +11,7 @@ from skills.base import BoxObservation, Observation, Obstacle, SkillStatus
 from skills.body import G1_BODY
 from skills.goto import GoTo, GoToConfig, GoToParams
 from skills.grip import GripConfig, LossDetector
-from skills.pickup import Pickup, PickupParams
+from skills.pickup import Pickup, PickupConfig, PickupParams
 from skills.place import Place, PlaceParams
 from skills.reach import ReachError, box_grasp, hand_targets, posture_for
 from skills.routing import plan_route, route_clearance
@@ -275,6 +275,23 @@ def test_pickup_takes_a_stacked_box_with_the_squat_pitch_and_a_floor_box_with_th
         assert pickup.palm_pitch == pitch
         if directive.palms is not None:
             assert directive.palms[0] == pytest.approx(pitch)
+
+
+def test_pickup_squats_no_lower_than_its_limit_for_a_stacks_middle_box():
+    # b2 (0.30 m) on b3 (0.33 m): its centre 0.48 m up, the case of every Hanoi move 2
+    box = BoxObservation("b2", np.array([0.38, 0.0, 0.48]), 0.0, np.full(3, 0.30))
+    heights = {}
+    for limit in (0.0, 0.62):
+        pickup = Pickup(PickupConfig(squat_height=limit))
+        obs = _obs(boxes={"b2": box})
+        pickup.start(obs, PickupParams("b2"))
+        for _ in range(3):
+            pickup.step(obs)
+        assert pickup.phase == "lower"
+        heights[limit] = pickup.posture.base_height
+        assert not pickup.posture.hinged
+    assert heights[0.0] == pytest.approx(G1_BODY.min_height)
+    assert heights[0.62] == pytest.approx(0.62)
 
 
 def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
