@@ -33,7 +33,7 @@ from skills.grip import (
     hold_hands,
     palms_for,
 )
-from skills.routing import plan_route, route_clearance
+from skills.routing import escape, plan_route, route_clearance
 from wbc.directive import Directive
 
 Pose = tuple[float, float, float]
@@ -101,6 +101,11 @@ CARRY_CONFIG = GoToConfig(
 APPROACH_CONFIG = GoToConfig(tolerance_pos=0.03)
 
 
+# m kept between the pelvis and any other stack's disc while stepping out of a stack (the
+# feet reach 0.13 m ahead of the pelvis, 0.06 m behind and about 0.15 m to the side)
+BACK_OFF_KEEP = 0.20
+
+
 @dataclass
 class _Leg:
     """What the walk is doing now."""
@@ -132,6 +137,8 @@ class GoTo(Skill):
         self.anchor: str | None = None
         self._anchor_offset: np.ndarray | None = None  # target in the anchor box's frame
         self._anchor_seen = -math.inf  # time of the last anchor detection followed
+        self._escape = (math.pi, 0.0)  # back off: (angle to the heading, distance)
+        self._escape_from = (0.0, 0.0)
 
     # --- what GoTo-with-box changes ---------------------------------------
     def arms(self, obs: Observation) -> dict:
@@ -157,20 +164,28 @@ class GoTo(Skill):
         x, y, _ = obs.base_pose
         inflation = self.footprint + self.config.clearance
         waypoints = plan_route((x, y), self.target[:2], obs.obstacles, inflation)
-        self.first_phase = "back off" if self._inside_a_stack(obs) else "waypoint"
+        leaving = self._stacks_left(obs)
+        self.first_phase = "back off" if leaving else "waypoint"
+        # The way out of the stacks the robot stands in, clear of any stack behind it
+        # (traced, Hanoi seed 1010: stepping straight back from one tower, the heels met
+        # the box on the floor of the next one, 0.9 m away, and the G1 fell over it).
+        self._escape = escape(obs.base_pose, leaving, obs.obstacles, inflation, BACK_OFF_KEEP)
+        self._escape_from = (x, y)
         self.leg = _Leg("hold", since=obs.time, waypoints=waypoints)
         length = sum(math.dist(a, b) for a, b in zip([(x, y), *waypoints], waypoints, strict=False))
         self.timeout = self.config.timeout_base + self.config.timeout_per_m * length
         self.route_clearance = route_clearance((x, y), waypoints, obs.obstacles)
 
-    def _inside_a_stack(self, obs: Observation) -> bool:
+    def _stacks_left(self, obs: Observation) -> list:
+        """The stacks whose inflated discs hold the robot and that the target is beyond."""
         x, y, _ = obs.base_pose
         margin = self.footprint + self.config.clearance
-        return any(
-            math.dist((x, y), (o.x, o.y)) < o.radius + margin
-            and math.dist(self.target[:2], (o.x, o.y)) > math.dist((x, y), (o.x, o.y))
+        return [
+            o
             for o in obs.obstacles
-        )
+            if math.dist((x, y), (o.x, o.y)) < o.radius + margin
+            and math.dist(self.target[:2], (o.x, o.y)) > math.dist((x, y), (o.x, o.y))
+        ]
 
     def _follow_anchor(self, obs: Observation) -> None:
         """Move the target with a fresh detection of the anchor box (low-pass filtered)."""
@@ -215,9 +230,12 @@ class GoTo(Skill):
                 self._enter(self.first_phase, obs)
             return self._stand(obs)
         if leg.phase == "back off":
-            if not self._inside_a_stack(obs) or obs.time - leg.since > 8.0:
+            angle, distance = self._escape
+            moved = math.dist((x, y), self._escape_from)
+            if not self._stacks_left(obs) or moved >= distance or obs.time - leg.since > 8.0:
                 self._enter("waypoint", obs)
-            return self._walk(obs, (-cfg.back_speed, 0.0, 0.0))
+            speed = cfg.back_speed
+            return self._walk(obs, (speed * math.cos(angle), speed * math.sin(angle), 0.0))
         if leg.phase == "waypoint":
             gx, gy = leg.waypoints[0]
             distance = math.hypot(gx - x, gy - y)

@@ -28,6 +28,7 @@ from skills.grip import (
 )
 from skills.manipulation import ManipulationSkill
 from skills.reach import Posture, ReachError, posture_for
+from skills.routing import free_travel
 from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive
 
@@ -71,6 +72,7 @@ class PlaceConfig:
     rise_hands_open: float = 0.10
     step_back: float = 0.30  # m to step back from the stack
     step_back_speed: float = 0.10  # m/s
+    step_back_keep: float = 0.10  # m kept between the heels and a stack behind
     verify_wait: float = 3.0  # s to wait for a fresh detection of the placed box
     fresh: float = 0.5  # s; older detections are not fresh
     # m; a placed box perceived further off than this failed.  The perceived error carries
@@ -110,6 +112,7 @@ class Place(ManipulationSkill):
         self.size = np.full(3, 0.3)
         self.support = 0.0
         self.step_back_from: tuple[float, float] | None = None
+        self.step_back_length = 0.0  # m; the step back, shortened by a stack behind
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
         self._sent: dict | None = None  # the hand targets sent on the last descend tick
         self._load: list[float] = []  # the feet's total load early in the lowering (N)
@@ -314,6 +317,13 @@ class Place(ManipulationSkill):
         cfg, grip = self.config, self.grip
         if self._in_phase(obs) > cfg.rise_time:
             self.step_back_from = obs.base_pose[:2]
+            # No further than keeps the heels off a stack behind (traced, Hanoi seed 1010:
+            # the next tower's box, 0.9 m behind the one set on, was under the heels).
+            x, y, yaw = obs.base_pose
+            keep = self.body.heel_reach + cfg.step_back_keep
+            self.step_back_length = free_travel(
+                (x, y), yaw + math.pi, obs.obstacles, keep, cfg.step_back
+            )
             self._enter("step back", obs)
             return Directive(stand=True)
         hands = squeeze_hands(
@@ -326,7 +336,8 @@ class Place(ManipulationSkill):
     def _phase_step_back(self, obs: Observation) -> Directive:
         cfg = self.config
         moved = math.dist(obs.base_pose[:2], self.step_back_from)
-        if moved >= cfg.step_back or self._in_phase(obs) > 3 * cfg.step_back / cfg.step_back_speed:
+        timeout = 3 * cfg.step_back / cfg.step_back_speed
+        if moved >= self.step_back_length or self._in_phase(obs) > timeout:
             self._enter("verify", obs)
             return Directive(stand=True)
         return Directive(velocity=(-cfg.step_back_speed, 0.0, 0.0), stand=False)

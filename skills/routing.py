@@ -78,3 +78,71 @@ def route_clearance(
         for o in obstacles
     ]
     return min(gaps, default=math.inf)
+
+
+def free_travel(
+    start: Point, direction: float, obstacles: Sequence[Obstacle], keep: float, limit: float
+) -> float:
+    """How far (m, at most ``limit``) the robot can move from ``start`` along the world
+    angle ``direction`` before coming within ``keep`` of an obstacle disc's edge.
+
+    Discs the motion does not approach are ignored; one already closer than ``keep``
+    that the motion approaches allows no travel at all."""
+    d = np.array([math.cos(direction), math.sin(direction)])
+    free = limit
+    for o in obstacles:
+        to_centre = np.array([o.x - start[0], o.y - start[1]])
+        along = float(to_centre @ d)
+        if along <= 0.0:
+            continue
+        reach = o.radius + keep
+        miss2 = float(to_centre @ to_centre) - along * along
+        if miss2 >= reach * reach:
+            continue
+        free = min(free, max(0.0, along - math.sqrt(reach * reach - miss2)))
+    return free
+
+
+def exit_distance(start: Point, direction: float, obstacle: Obstacle, radius: float) -> float:
+    """How far along the world angle ``direction`` ``start`` is from leaving the disc of
+    ``radius`` about ``obstacle`` (0 if outside it)."""
+    to_centre = np.array([obstacle.x - start[0], obstacle.y - start[1]])
+    if float(to_centre @ to_centre) >= radius * radius:
+        return 0.0
+    along = float(to_centre @ np.array([math.cos(direction), math.sin(direction)]))
+    miss2 = float(to_centre @ to_centre) - along * along
+    return along + math.sqrt(radius * radius - miss2)
+
+
+# Directions to step out of a stack's disc in, relative to the heading, most preferred
+# first: straight back, then back at an angle, then sideways (no turning near a stack).
+ESCAPE_ANGLES = (math.pi, 0.75 * math.pi, -0.75 * math.pi, 0.5 * math.pi, -0.5 * math.pi)
+
+
+def escape(
+    pose: tuple[float, float, float],
+    leaving: Sequence[Obstacle],
+    obstacles: Sequence[Obstacle],
+    inflation: float,
+    keep: float,
+) -> tuple[float, float]:
+    """The way out of the ``leaving`` stacks' discs inflated by ``inflation``: (angle
+    relative to the heading, distance) that leaves them while keeping ``keep`` from every
+    other stack; the most preferred of the shortest ways out (within 5 cm), else the
+    longest clear step."""
+    x, y, yaw = pose
+    others = [o for o in obstacles if o not in leaving]
+    options = []
+    for rel in ESCAPE_ANGLES:
+        angle = yaw + rel
+        needed = max(
+            (exit_distance((x, y), angle, o, o.radius + inflation) for o in leaving),
+            default=0.0,
+        )
+        options.append((rel, needed, free_travel((x, y), angle, others, keep, needed)))
+    clear = [(rel, needed) for rel, needed, free in options if free >= needed - 1e-9]
+    if clear:
+        shortest = min(needed for _, needed in clear)
+        return next((rel, needed) for rel, needed in clear if needed <= shortest + 0.05)
+    rel, _, free = max(options, key=lambda option: option[2])
+    return rel, free

@@ -14,7 +14,7 @@ from skills.grip import GripConfig, LossDetector
 from skills.pickup import Pickup, PickupConfig, PickupParams
 from skills.place import Place, PlaceParams
 from skills.reach import ReachError, box_grasp, hand_targets, posture_for
-from skills.routing import plan_route, route_clearance
+from skills.routing import escape, free_travel, plan_route, route_clearance
 from skills.standoff import approach_yaw, stack_depth, standoff_distance, standoff_pose
 from wbc.controller import Diagnostics
 from wbc.signals import Proprioception
@@ -71,6 +71,25 @@ def test_route_detours_around_a_stack_in_the_way():
 
 def test_route_is_straight_when_nothing_is_in_the_way():
     assert plan_route((0, 0), (2, 0), [Obstacle("l2", 1.0, 1.5, 0.2)], 0.45) == [(2, 0)]
+
+
+def test_free_travel_stops_short_of_a_stack_ahead_and_ignores_those_left_behind():
+    ahead = Obstacle("l1", 0.6, 0.0, 0.24)
+    behind = Obstacle("l2", -0.5, 0.0, 0.24)
+    assert free_travel((0.0, 0.0), 0.0, [ahead, behind], 0.16, 1.0) == pytest.approx(0.20)
+    assert free_travel((0.0, 0.0), math.pi / 2, [ahead, behind], 0.16, 1.0) == 1.0
+    assert free_travel((0.0, 0.0), 0.0, [Obstacle("l1", 0.3, 0, 0.24)], 0.16, 1.0) == 0.0
+
+
+def test_escape_steps_back_unless_a_stack_is_behind_then_sideways():
+    front = Obstacle("l2", 0.36, 0.0, 0.24)
+    pose = (0.0, 0.0, 0.0)
+    angle, distance = escape(pose, [front], [front], 0.45, 0.20)
+    assert angle == pytest.approx(math.pi) and distance == pytest.approx(0.33)
+    behind = Obstacle("l1", -0.55, 0.0, 0.24)
+    angle, distance = escape(pose, [front], [front, behind], 0.45, 0.20)
+    assert abs(angle) == pytest.approx(math.pi / 2)
+    assert math.hypot(0.36, distance) == pytest.approx(0.69)
 
 
 def test_standoff_faces_the_stack_from_the_robots_side():
@@ -143,6 +162,20 @@ def test_goto_arrives_within_tolerance_and_keeps_clear_of_stacks():
     assert outcome.status is SkillStatus.SUCCESS, outcome.reason
     assert math.dist(robot.pose[:2], (2.4, 0.0)) <= goto.config.tolerance_pos
     assert robot.closest >= goto.config.clearance
+
+
+def test_goto_steps_out_from_between_two_stacks_without_backing_into_the_one_behind():
+    front, behind = Obstacle("l2", 0.36, 0.0, 0.24), Obstacle("l1", -0.55, 0.0, 0.24)
+    robot = KinematicRobot(obstacles=[front, behind])
+    goto = GoTo()
+    obs = robot.observe()
+    goto.start(obs, GoToParams((0.9, -1.8, -1.0)))
+    gap = math.inf
+    for _ in range(600):
+        obs = robot.tick(goto.step(obs))
+        if goto.leg.phase in ("hold", "back off"):
+            gap = min(gap, math.dist(robot.pose[:2], (behind.x, behind.y)) - behind.radius)
+    assert gap >= 0.55 - 0.24 - 0.01  # never nearer the stack behind than it started
 
 
 def test_goto_times_out_with_a_reason():
