@@ -74,6 +74,11 @@ class PickupConfig:
     squeeze_time: float = 1.5  # s to close the hands and let the grip settle
     raise_time: float = 1.5  # s to raise the squeezed box off its support
     raise_height: float = 0.12  # m the hands rise before drawing the box in (the box lags them)
+    # the same for a floor box, taken in the hip hinge: there is nothing below to drag it
+    # across, and raised 0.12 m its top met the bent-over shoulders and elbows (57-115 N
+    # traced, skill bench pickup-floor seeds 2 and 3), which pushed it sideways out of the
+    # hands (pickup-floor, 10 + 10 trials: 9 + 6 picked at 0.03 m, 7 + 4 at 0.12 m)
+    raise_height_floor: float = 0.03
     lift_time: float = 5.0  # s to stand up with the box and draw it in
     lift_check: float = 0.03  # m the box must rise to count as lifted
     timeout: float = 40.0
@@ -132,6 +137,12 @@ class Pickup(ManipulationSkill):
         if self.box in obs.boxes:
             centre, _ = obs.box_in_base(self.box)
             self.grasp = replace(self.grasp, centre=centre)
+
+    @property
+    def _raise_height(self) -> float:
+        """How far the hands raise the squeezed box off its support (m)."""
+        cfg = self.config
+        return cfg.raise_height_floor if self.posture.hinged else cfg.raise_height
 
     # --- phases ---------------------------------------------------------------
     def _phase_perceive(self, obs: Observation) -> Directive:
@@ -248,7 +259,7 @@ class Pickup(ManipulationSkill):
             return self.hold_directive(obs)
         if self._in_phase(obs) > cfg.raise_time:
             self._enter("lift", obs)
-        raised = replace(posture, hand_z=posture.hand_z + cfg.raise_height)
+        raised = replace(posture, hand_z=posture.hand_z + self._raise_height)
         return self._posture(
             obs, posture, hand_targets(grasp, raised, self.grip, self.grip.squeeze)
         )
@@ -273,7 +284,7 @@ class Pickup(ManipulationSkill):
         draw = min(1.0, max(0.0, (t - 0.5) / 0.4))
         start = self.posture
         carry = hold_hands(grasp.width, self.grip)
-        raised = replace(start, hand_z=start.hand_z + cfg.raise_height)
+        raised = replace(start, hand_z=start.hand_z + self._raise_height)
         grip_now = hand_targets(grasp, raised, self.grip, self.grip.squeeze)
         hands = {}
         for side in carry:

@@ -327,6 +327,14 @@ def test_pickup_squats_no_lower_than_its_limit_for_a_stacks_middle_box():
     assert heights[0.62] == pytest.approx(0.62)
 
 
+def test_pickup_raises_a_floor_box_less_than_a_stacked_one():
+    pickup = Pickup(PickupConfig(raise_height=0.12, raise_height_floor=0.03))
+    pickup.posture = posture_for(0.14, G1_BODY, 0.26)  # a floor box: hip hinge
+    assert pickup.posture.hinged and pickup._raise_height == pytest.approx(0.03)
+    pickup.posture = posture_for(0.48, G1_BODY, 0.30)  # on a stack: squat
+    assert not pickup.posture.hinged and pickup._raise_height == pytest.approx(0.12)
+
+
 def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
     # Seen 10 cm below the hands (it slid down on the way up), a 0.28 m box is set down on
     # the floor with the hands 0.14 + 0.10 m up, not where it was gripped.
