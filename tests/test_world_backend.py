@@ -253,3 +253,18 @@ def test_an_unknown_contact_mesh_is_refused():
     robot = load_robot("g1").model_copy(update={"contact_meshes": ["left_paw"]})
     with pytest.raises(BadInputError, match=r"contact_meshes \['left_paw'\] are not meshes"):
         build_scene(sample_instance(0), robot)
+
+
+def test_every_tower_is_an_obstacle_even_with_its_stack_unseen_or_carried():
+    from hanoi_tamp.backends.session import UNSEEN_STACK_RADIUS, stack_obstacles
+    from skills.base import BoxObservation
+
+    towers = {"l1": (0.0, 0.0, 0.0), "l2": (1.5, 0.0, 0.0)}
+    big = BoxObservation("b3", np.array([0.02, 0.0, 0.17]), 0.0, np.full(3, 0.40))
+    held = BoxObservation("b1", np.array([1.0, 1.0, 0.9]), 0.0, np.full(3, 0.27))
+    obstacles = {o.name: o for o in stack_obstacles({"b3": big, "b1": held}, towers, "b1")}
+    assert set(obstacles) == {"l1", "l2"}  # the carried box is no obstacle, nor loose
+    assert obstacles["l1"].radius == pytest.approx(math.hypot(0.4, 0.4) / 2)
+    # nothing perceived on l2 (its boxes hidden, or it is empty): still a disc
+    assert obstacles["l2"].radius == pytest.approx(UNSEEN_STACK_RADIUS)
+    assert (obstacles["l2"].x, obstacles["l2"].y) == (1.5, 0.0)

@@ -22,6 +22,12 @@ from wbc.signals import Proprioception
 PERCEPTION_DT = 0.1  # s; perception updates at 10 Hz (AprilTag-like detection rate)
 STACK_RADIUS_MARGIN = 0.0  # m; obstacle radius is the box footprint's circumradius
 TOWER_MATCH_RADIUS = 0.30  # m; a perceived box this close (xy) to a tower belongs to its stack
+# m; the disc of a tower with no box perceived on it: the circumradius of a 0.35 m box (the
+# largest Humanoid Hanoi draws).  A stack's lower boxes are hidden under the top one, and
+# a box carried in front of the camera hides the rest of the stack it was taken from
+# (traced, skill benchmark goto-with-box with 2.4-3 kg boxes: knowing of no stack there,
+# GoTo-with-box turned in place next to it, a knee hit the bottom box, 6 of 8 fell)
+UNSEEN_STACK_RADIUS = 0.25
 
 
 class RobotSession:
@@ -116,8 +122,9 @@ def stack_obstacles(
     towers: dict[str, tuple[float, float, float]],
     exclude: str | None = None,
 ) -> list[Obstacle]:
-    """One disc per occupied tower (its widest box) and per loose box, from perception."""
-    stacks: dict[str, float] = {}
+    """One disc per tower (its widest perceived box, else :data:`UNSEEN_STACK_RADIUS`: what
+    is on it may be hidden) and per loose box, from perception."""
+    stacks: dict[str, float] = dict.fromkeys(towers, UNSEEN_STACK_RADIUS)
     loose: list[Obstacle] = []
     for box in boxes.values():
         if box.name == exclude:
@@ -131,7 +138,7 @@ def stack_obstacles(
         if nearest is not None:
             name, (tx, ty, _) = nearest
             if math.hypot(tx - box.pos[0], ty - box.pos[1]) < TOWER_MATCH_RADIUS:
-                stacks[name] = max(stacks.get(name, 0.0), radius)
+                stacks[name] = max(stacks[name], radius)
                 continue
         loose.append(Obstacle(box.name, float(box.pos[0]), float(box.pos[1]), radius))
     return [Obstacle(n, towers[n][0], towers[n][1], r) for n, r in stacks.items()] + loose
