@@ -169,7 +169,11 @@ class GoTo(Skill):
         # The way out of the stacks the robot stands in, clear of any stack behind it
         # (traced, Hanoi seed 1010: stepping straight back from one tower, the heels met
         # the box on the floor of the next one, 0.9 m away, and the G1 fell over it).
-        self._escape = escape(obs.base_pose, leaving, obs.obstacles, inflation, BACK_OFF_KEEP)
+        self._escape = (
+            escape(obs.base_pose, leaving, obs.obstacles, inflation, BACK_OFF_KEEP)
+            if leaving
+            else (math.pi, 0.0)
+        )
         self._escape_from = (x, y)
         self.leg = _Leg("hold", since=obs.time, waypoints=waypoints)
         length = sum(math.dist(a, b) for a, b in zip([(x, y), *waypoints], waypoints, strict=False))

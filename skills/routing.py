@@ -80,6 +80,14 @@ def route_clearance(
     return min(gaps, default=math.inf)
 
 
+def _ray_to_disc(start: Point, direction: float, obstacle: Obstacle) -> tuple[float, float]:
+    """Along a ray from ``start`` at the world angle ``direction``: how far ahead the
+    obstacle's centre lies, and the squared distance by which the ray misses it."""
+    to_centre = np.array([obstacle.x - start[0], obstacle.y - start[1]])
+    along = float(to_centre @ np.array([math.cos(direction), math.sin(direction)]))
+    return along, float(to_centre @ to_centre) - along * along
+
+
 def free_travel(
     start: Point, direction: float, obstacles: Sequence[Obstacle], keep: float, limit: float
 ) -> float:
@@ -88,16 +96,11 @@ def free_travel(
 
     Discs the motion does not approach are ignored; one already closer than ``keep``
     that the motion approaches allows no travel at all."""
-    d = np.array([math.cos(direction), math.sin(direction)])
     free = limit
     for o in obstacles:
-        to_centre = np.array([o.x - start[0], o.y - start[1]])
-        along = float(to_centre @ d)
-        if along <= 0.0:
-            continue
+        along, miss2 = _ray_to_disc(start, direction, o)
         reach = o.radius + keep
-        miss2 = float(to_centre @ to_centre) - along * along
-        if miss2 >= reach * reach:
+        if along <= 0.0 or miss2 >= reach * reach:
             continue
         free = min(free, max(0.0, along - math.sqrt(reach * reach - miss2)))
     return free
@@ -106,11 +109,9 @@ def free_travel(
 def exit_distance(start: Point, direction: float, obstacle: Obstacle, radius: float) -> float:
     """How far along the world angle ``direction`` ``start`` is from leaving the disc of
     ``radius`` about ``obstacle`` (0 if outside it)."""
-    to_centre = np.array([obstacle.x - start[0], obstacle.y - start[1]])
-    if float(to_centre @ to_centre) >= radius * radius:
+    if math.dist(start, (obstacle.x, obstacle.y)) >= radius:
         return 0.0
-    along = float(to_centre @ np.array([math.cos(direction), math.sin(direction)]))
-    miss2 = float(to_centre @ to_centre) - along * along
+    along, miss2 = _ray_to_disc(start, direction, obstacle)
     return along + math.sqrt(radius * radius - miss2)
 
 
