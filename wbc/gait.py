@@ -30,8 +30,11 @@ class FootPose:
 
 @dataclass
 class GaitConfig:
-    single_support: float = 0.40
-    double_support: float = 0.10
+    # Measured (tests of walking 10 s and a 20 s GoTo-like program of turns, walks, back
+    # and side steps, DR seeds): 0.40 + 0.10 s fell in 16 of 31 and 8 of 12 trials,
+    # 0.50 + 0.03 s with excess_adjust 0.6 in 0 of 49 up to 0.4 m/s and 0 of 24 programs
+    single_support: float = 0.50
+    double_support: float = 0.03
     start_shift: float = 0.40  # weight shift before the first step
     step_width: float = 0.24  # m between sole centres
     min_width: float = 0.17
@@ -42,6 +45,9 @@ class GaitConfig:
     # turn-walk-turn GoTos at 0.25 m/s: 1.0 fell 6/6, 0.7 3/6, 0.4 1/6, 0.0 4/6 (the ZMP
     # feedback corrects the same error: the two together overcorrect)
     step_adjust: float = 0.4
+    # share of the DCM error the ZMP cannot correct (it would leave the stance foot) added
+    # to a step on top of that: grown to touchdown, it is where the DCM will be
+    excess_adjust: float = 0.6
     max_adjust: float = 0.15  # m
 
 
@@ -147,8 +153,10 @@ class Gait:
         walk: bool,
         omega: float,
         dcm_error: np.ndarray | None = None,
+        dcm_excess: np.ndarray | None = None,
     ) -> GaitState:
-        """Advance the phase machine; ``dcm_error`` (measured − planned) moves the next step."""
+        """Advance the phase machine; ``dcm_error`` (measured − planned) moves the next step,
+        and ``dcm_excess``, the part of it beyond what the ZMP can correct, more."""
         cfg = self.config
         self.phase_time += dt
         touchdown = liftoff = None
@@ -182,7 +190,10 @@ class Gait:
             )
             if dcm_error is not None:
                 remaining = max(cfg.single_support - self.phase_time, 0.0)
-                shift = cfg.step_adjust * dcm_error * np.exp(omega * remaining)
+                error = cfg.step_adjust * dcm_error
+                if dcm_excess is not None:
+                    error = error + cfg.excess_adjust * dcm_excess
+                shift = error * np.exp(omega * remaining)
                 norm = np.linalg.norm(shift)
                 if norm > cfg.max_adjust:
                     shift *= cfg.max_adjust / norm
