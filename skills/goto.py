@@ -104,6 +104,8 @@ APPROACH_CONFIG = GoToConfig(tolerance_pos=0.03)
 # m kept between the pelvis and any other stack's disc while stepping out of a stack (the
 # feet reach 0.13 m ahead of the pelvis, 0.06 m behind and about 0.15 m to the side)
 BACK_OFF_KEEP = 0.20
+ESCAPE_MARGIN = 0.10  # m beyond a stack's inflated disc the back-off ends (then the
+# route planner counts the disc as in the way, not as being left)
 
 
 @dataclass
@@ -170,7 +172,7 @@ class GoTo(Skill):
         # (traced, Hanoi seed 1010: stepping straight back from one tower, the heels met
         # the box on the floor of the next one, 0.9 m away, and the G1 fell over it).
         self._escape = (
-            escape(obs.base_pose, leaving, obs.obstacles, inflation, BACK_OFF_KEEP)
+            escape(obs.base_pose, leaving, obs.obstacles, inflation + ESCAPE_MARGIN, BACK_OFF_KEEP)
             if leaving
             else (math.pi, 0.0)
         )
@@ -236,8 +238,14 @@ class GoTo(Skill):
         if leg.phase == "back off":
             angle, distance = self._escape
             moved = math.dist((x, y), self._escape_from)
-            if not self._stacks_left(obs) or moved >= distance or obs.time - leg.since > 8.0:
+            if moved >= distance or obs.time - leg.since > 8.0:
+                # Out of the stack's disc, the route is planned again: from inside it, the
+                # disc did not count as in the way (traced, Hanoi: the straight route from
+                # there passed over the edge of the box just placed, and the G1 fell on it).
                 self._enter("waypoint", obs)
+                self.leg.waypoints = plan_route(
+                    (x, y), self.target[:2], obs.obstacles, self.footprint + cfg.clearance
+                )
             speed = cfg.back_speed
             return self._walk(obs, (speed * math.cos(angle), speed * math.sin(angle), 0.0))
         if leg.phase == "waypoint":

@@ -18,6 +18,8 @@ from skills.base import Obstacle
 
 Point = tuple[float, float]
 DETOUR_MARGIN = 0.10  # m beyond the inflated radius, so the detour point itself is clear
+DETOUR_RINGS = 4  # rings of candidate detour points around a blocking stack
+DETOUR_RING_STEP = 0.15  # m between them
 MAX_DEPTH = 3
 
 
@@ -53,18 +55,48 @@ def plan_route(
     blocker = first_blocking(start, goal, obstacles, inflation)
     if blocker is None or depth >= MAX_DEPTH:
         return [goal]
+    via = detour(start, goal, blocker, obstacles, inflation)
+    return plan_route(start, via, obstacles, inflation, depth + 1) + plan_route(
+        via, goal, obstacles, inflation, depth + 1
+    )
+
+
+def detour(
+    start: Point, goal: Point, blocker: Obstacle, obstacles: Sequence[Obstacle], inflation: float
+) -> Point:
+    """The shortest way point around ``blocker`` from which both legs are clear.
+
+    Candidates lie on rings around the blocker, every 10°; a start just outside the
+    inflated disc needs a point well beyond it (a chord between two points on the disc's
+    rim cuts through it: traced, Hanoi, a G1 0.72 m from a stack walked into it)."""
     centre = np.array([blocker.x, blocker.y])
+    best: tuple[float, Point] | None = None
+    for ring in range(DETOUR_RINGS):
+        radius = blocker.radius + inflation + DETOUR_MARGIN + ring * DETOUR_RING_STEP
+        for k in range(36):
+            angle = k * math.pi / 18
+            via = (
+                float(centre[0] + radius * math.cos(angle)),
+                float(centre[1] + radius * math.sin(angle)),
+            )
+            if first_blocking(start, via, obstacles, inflation) or first_blocking(
+                via, goal, obstacles, inflation
+            ):
+                continue
+            length = math.dist(start, via) + math.dist(via, goal)
+            if best is None or length < best[0]:
+                best = (length, via)
+        if best is not None:
+            return best[1]
+    # Nothing clear (stacks packed close): pass the blocker on the side the segment is on.
     _, closest = segment_distance(start, goal, (blocker.x, blocker.y))
     away = closest - centre
     if np.linalg.norm(away) < 1e-6:  # the segment runs through the centre: pass on its left
         direction = np.asarray(goal, float) - np.asarray(start, float)
         away = np.array([-direction[1], direction[0]])
     away /= np.linalg.norm(away)
-    detour = centre + away * (blocker.radius + inflation + DETOUR_MARGIN)
-    via = (float(detour[0]), float(detour[1]))
-    return plan_route(start, via, obstacles, inflation, depth + 1) + plan_route(
-        via, goal, obstacles, inflation, depth + 1
-    )
+    point = centre + away * (blocker.radius + inflation + DETOUR_MARGIN)
+    return (float(point[0]), float(point[1]))
 
 
 def route_clearance(

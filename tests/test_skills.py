@@ -69,6 +69,15 @@ def test_route_detours_around_a_stack_in_the_way():
     assert route_clearance((0.0, 0.0), route, [stack]) >= 0.45
 
 
+def test_route_from_just_outside_a_stack_keeps_its_clearance():
+    # Traced in Hanoi: 0.72 m from a stack (inflated radius 0.61 m), with the target beyond
+    # it, detours on the inflated rim gave chords through the disc and the G1 walked into it.
+    stack = Obstacle("l2", 0.72, 0.0, 0.21)
+    route = plan_route((0.0, 0.0), (2.5, 0.9), [stack], inflation=0.40)
+    assert route[-1] == (2.5, 0.9)
+    assert route_clearance((0.0, 0.0), route, [stack]) >= 0.40 - 1e-9
+
+
 def test_route_is_straight_when_nothing_is_in_the_way():
     assert plan_route((0, 0), (2, 0), [Obstacle("l2", 1.0, 1.5, 0.2)], 0.45) == [(2, 0)]
 
