@@ -22,6 +22,11 @@ FLOOR_TOE_CLEARANCE = 0.05  # m, for a floor box (the hinge leaves the knees beh
 # m, for setting a box down on the floor: a held box comes down in front of the thighs
 # while the hips bend, and at 0.05 m it caught them and pushed the G1 over forwards
 PLACE_FLOOR_TOE_CLEARANCE = 0.12
+# m further back the walk to a floor box ends than Pickup stands: Pickup steps in the
+# rest with the box in close view.  Walking straight to the pickup standoff, the fine
+# steps at its end pushed the box in 6 of 6 traced Hanoi falls (0.5-5 cm, 2-16°): the
+# toes are 5 cm from it there, within the arrival tolerance and the far view's error
+FLOOR_ARRIVAL_MARGIN = 0.07
 APPROACH_RUN = 0.45  # m of straight walk onto the standoff, facing the stack
 
 
@@ -80,7 +85,8 @@ def standoff_pose(
     ``box_size`` is the widest box of the stack (its depth towards the robot is
     what matters; a scalar means a cube), ``tower_yaw`` the stack's (or box's)
     yaw, ``robot_xy`` where the robot is now (it approaches from that side);
-    ``floor``: the box to pick or place is on the floor; ``placing``: it is set down.
+    ``floor``: the box to pick or place is on the floor (to pick it, the robot stops
+    :data:`FLOOR_ARRIVAL_MARGIN` short); ``placing``: it is set down.
 
     Example::
 
@@ -90,6 +96,8 @@ def standoff_pose(
     yaw = approach_yaw(tower_xy, tower_yaw, robot_xy)
     depth = box_size if isinstance(box_size, int | float) else max(box_size[0], box_size[1])
     distance = standoff_distance(float(depth), body, floor, placing)
+    if floor and not placing:
+        distance += FLOOR_ARRIVAL_MARGIN
     return (
         tower_xy[0] - distance * math.cos(yaw),
         tower_xy[1] - distance * math.sin(yaw),

@@ -15,7 +15,13 @@ from skills.pickup import Pickup, PickupConfig, PickupParams
 from skills.place import Place, PlaceParams
 from skills.reach import ReachError, box_grasp, hand_targets, posture_for
 from skills.routing import escape, free_travel, plan_route, route_clearance
-from skills.standoff import approach_yaw, stack_depth, standoff_distance, standoff_pose
+from skills.standoff import (
+    FLOOR_ARRIVAL_MARGIN,
+    approach_yaw,
+    stack_depth,
+    standoff_distance,
+    standoff_pose,
+)
 from wbc.controller import Diagnostics
 from wbc.signals import Proprioception
 
@@ -107,6 +113,15 @@ def test_standoff_faces_the_stack_from_the_robots_side():
     assert x == pytest.approx(2.0 - standoff_distance(0.35)) and y == pytest.approx(0.0)
     # From the side, the robot faces the stack's side face, not its yaw.
     assert approach_yaw((0.0, 0.0), 0.0, robot_xy=(0.0, -1.0)) == pytest.approx(math.pi / 2)
+
+
+def test_the_walk_to_a_floor_box_ends_short_of_where_pickup_stands():
+    x, _, _ = standoff_pose((2.0, 0.0), 0.0, 0.35, robot_xy=(0.0, 0.0), floor=True)
+    pickup = standoff_distance(0.35, floor=True)
+    assert 2.0 - x == pytest.approx(pickup + FLOOR_ARRIVAL_MARGIN)
+    # Setting a box down, the walk ends where Place stands.
+    x, _, _ = standoff_pose((2.0, 0.0), 0.0, 0.35, robot_xy=(0.0, 0.0), floor=True, placing=True)
+    assert 2.0 - x == pytest.approx(standoff_distance(0.35, floor=True, placing=True))
 
 
 def test_wider_stacks_stand_further_off():
