@@ -43,6 +43,11 @@ the same scene with and without DR, and the same DR draw as the Hanoi task.
    pelvis: the side faces of a 0.26 m box on the floor; hold 2 s; rise over 4 s; hold
    1 s).  Falls, and how low the higher hand got per reach (estimated from the
    encoders over the true pelvis height).
+4c. ``maneuver``.  What GoTo asks of the gait, 20 s of it: stand 1 s, turn in place
+   at 0.6 rad/s for 1.5 s, walk 0.18 m/s for 3 s, stand 1 s, back 0.12 m/s for 2 s,
+   sideways 0.1 m/s for 1 s, turn -0.6 rad/s for 1.2 s, walk 3 s, a diagonal fine
+   step (0.1, -0.08) m/s for 1.5 s, stand 0.6 s, turn 0.6 rad/s for 1 s, walk 2 s,
+   stand 2 s; every command a step (the controller ramps it).  Falls.
 5. ``rtf``.  Stand 1 s, then walk at 0.4 m/s for 10 s; the wall time of the
    walking control loop (directive, controller, backend step) gives the
    real-time factor.  Bare ``mj_step`` of the same compiled model from the
@@ -95,7 +100,7 @@ from wbc.program import (
 if TYPE_CHECKING:
     import mujoco  # imported where used: hanoi_tamp must set MUJOCO_GL before mujoco loads
 
-SCENARIOS = ("push", "velocity", "carry", "squat", "floor-reach", "rtf")
+SCENARIOS = ("push", "velocity", "carry", "squat", "floor-reach", "maneuver", "rtf")
 
 PUSH_MAGNITUDES = (10.0, 15.0, 20.0, 30.0)  # N·s, standing
 WALK_PUSH = 10.0  # N·s, while walking
@@ -192,7 +197,12 @@ def cases(scenario: str) -> list[str]:
         return ["stand", *standing, *(f"walk-{d}-{WALK_PUSH:g}" for d in DIRECTIONS)]
     if scenario == "velocity":
         return list(VELOCITY_COMMANDS)
-    cases = {"carry": ["course"], "squat": ["squat-rise"], "floor-reach": ["hinge-rise"]}
+    cases = {
+        "carry": ["course"],
+        "squat": ["squat-rise"],
+        "floor-reach": ["hinge-rise"],
+        "maneuver": ["goto-like"],
+    }
     return cases.get(scenario, ["walk-0.4"])
 
 
@@ -606,6 +616,51 @@ def floor_reach_trial(trial: Trial, settings: Settings) -> dict:
     return record
 
 
+# --- scenario 4c: GoTo-like maneuvers ------------------------------------------------------
+# (velocity (vx, vy, wz) or None to stand, seconds): turns, walks, stops, back and side steps
+MANEUVERS: tuple[tuple[tuple[float, float, float] | None, float], ...] = (
+    (None, 1.0),
+    ((0.0, 0.0, 0.6), 1.5),
+    ((0.18, 0.0, 0.0), 3.0),
+    (None, 1.0),
+    ((-0.12, 0.0, 0.0), 2.0),
+    ((0.0, 0.1, 0.0), 1.0),
+    ((0.0, 0.0, -0.6), 1.2),
+    ((0.18, 0.0, 0.0), 3.0),
+    ((0.1, -0.08, 0.0), 1.5),
+    (None, 0.6),
+    ((0.0, 0.0, 0.6), 1.0),
+    ((0.18, 0.0, 0.0), 2.0),
+    (None, 2.0),
+)
+
+
+def maneuver_program() -> DirectiveProgram:
+    segments = [
+        Segment(duration)
+        if velocity is None
+        else Segment(duration, velocity=velocity, stand=False, blend=0.0)
+        for velocity, duration in MANEUVERS
+    ]
+    return DirectiveProgram(segments, name="maneuver")
+
+
+def maneuver_trial(trial: Trial, settings: Settings) -> dict:
+    """The GoTo-like sequence of :data:`MANEUVERS`; falls."""
+    program = maneuver_program()
+    episode = Episode(trial, settings, program)
+    episode.run_until(program.duration)
+    return episode.result()
+
+
+def summarize_maneuver(records: list[dict]) -> dict:
+    rows = _valid(records)
+    if not rows:
+        return {}
+    falls = sum(r["fell"] for r in rows)
+    return {"trials": len(rows), "falls": falls, "fall_rate": rate(falls, len(rows))}
+
+
 # --- scenario 5: real-time factor -------------------------------------------------------------
 @contextlib.contextmanager
 def one_core() -> Iterator[int | None]:
@@ -677,6 +732,7 @@ TRIALS: dict[str, Callable[[Trial, Settings], dict]] = {
     "carry": carry_trial,
     "squat": squat_trial,
     "floor-reach": floor_reach_trial,
+    "maneuver": maneuver_trial,
     "rtf": rtf_trial,
 }
 
@@ -826,6 +882,7 @@ SUMMARIES = {
     "carry": summarize_carry,
     "squat": summarize_squat,
     "floor-reach": summarize_floor_reach,
+    "maneuver": summarize_maneuver,
     "rtf": summarize_rtf,
 }
 
@@ -1006,6 +1063,13 @@ def tables(summary: dict) -> list[Table]:
             )
 
         table("4b. floor reach (hip hinge)", [("hinge-rise", reach(nominal), reach(dr))])
+    if "maneuver" in summary:
+        nominal, dr = both("maneuver")
+
+        def maneuver(s: dict) -> str:
+            return f"{s['falls']} falls / {s['trials']}" if s and "trials" in s else "-"
+
+        table("4c. GoTo-like maneuvers", [("goto-like", maneuver(nominal), maneuver(dr))])
     if "rtf" in summary:
         nominal, dr = both("rtf")
 
