@@ -35,11 +35,7 @@ class WBCConfig:
     """Gains and weights; defaults tuned on the G1 (see benchmarks/wbc_bench.py)."""
 
     dcm_gain: float = 6.0  # 1/s; lower gains let stepping drift sideways within 10 s
-    # 1/s, rejects an unknown load's (or model error's) CoM shift.  Measured (hinge down to
-    # a floor box's sides, rise, step back; DR seeds 0-19): 0.5 fell 3 of 20, drifting
-    # backwards in the hinge with the ZMP at the heels; 1.0 fell 1; 2.0 made fine steps
-    # fall (3 of 6 DR), 1.0 did not (0 of 44 walking trials)
-    com_integral: float = 1.0
+    com_integral: float = 0.5  # 1/s, rejects an unknown load's CoM shift
     com_integral_limit: float = 0.05  # m
     planned_heading: bool = True  # pelvis, torso and hands follow the planned heading and its rate
     com_integral_heading: bool = True  # integrate in the heading frame (a held load turns with it)
