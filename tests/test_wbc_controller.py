@@ -197,3 +197,26 @@ def test_virtual_arm_targets_ignore_what_a_box_does_to_the_arm(rig):
     pushed = controller._virtual_arm_ik("left", arm, goal, heading, (0.6, 0.0))
     assert np.abs(pushed - as_measured).max() < 1e-9
     assert np.abs(pushed - controller.robot.data.qpos[adr]).max() > 0.1  # not the measured
+
+
+def test_the_first_step_is_with_the_foot_on_the_side_moved_to():
+    from wbc.gait import FootPose, Gait
+
+    def first_swing(velocity):
+        gait = Gait()
+        gait.reset(
+            {
+                "left": FootPose(np.array([0.0, 0.12]), 0.0),
+                "right": FootPose(np.array([0.0, -0.12]), 0.0),
+            }
+        )
+        for _ in range(200):
+            state = gait.update(0.01, np.array(velocity), True, 3.9)
+            if state.liftoff:
+                return state.liftoff
+        return None
+
+    # Right with a slight left turn (a fine correction of GoTo): the right foot first.
+    assert first_swing((0.05, -0.046, 0.04)) == "right"
+    assert first_swing((0.0, 0.05, -0.04)) == "left"
+    assert first_swing((0.0, 0.0, 0.5)) == "left"  # turning left: the left foot leads

@@ -162,8 +162,11 @@ class Gait:
         touchdown = liftoff = None
         if self.phase == "stand" and walk:
             self.phase, self.phase_time, self.stopping = "shift", 0.0, False
-            # Step first with the foot on the side we move to (or the right one).
-            self.stance_side = "right" if velocity[1] > 0 or velocity[2] > 0 else "left"
+            # Step first with the foot on the side we move to: the sideways velocity, plus
+            # what a turn moves the feet sideways (a slight left turn while stepping right
+            # lifted the left foot first, and the fine steps of GoTo are often like that).
+            sideways = velocity[1] + 0.5 * cfg.step_width * velocity[2]
+            self.stance_side = "right" if sideways > 0 else "left"
         if self.phase in ("single", "double", "shift") and not walk:
             self.stopping = True
         if self.phase == "shift" and self.phase_time >= cfg.start_shift:
