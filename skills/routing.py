@@ -18,6 +18,7 @@ from skills.base import Obstacle
 
 Point = tuple[float, float]
 DETOUR_MARGIN = 0.10  # m beyond the inflated radius, so the detour point itself is clear
+ENDPOINT_SLACK = 0.02  # m a segment may pass nearer a stack than its end inside the disc
 DETOUR_RINGS = 4  # rings of candidate detour points around a blocking stack
 DETOUR_RING_STEP = 0.15  # m between them
 MAX_DEPTH = 3
@@ -36,16 +37,25 @@ def segment_distance(a: Point, b: Point, c: Point) -> tuple[float, np.ndarray]:
 def first_blocking(
     a: Point, b: Point, obstacles: Sequence[Obstacle], inflation: float
 ) -> Obstacle | None:
-    """The obstacle nearest ``a`` whose inflated disc the segment crosses, if any."""
-    blocking = [
-        o
-        for o in obstacles
-        if segment_distance(a, b, (o.x, o.y))[0] < o.radius + inflation
-        # A disc that already holds a (or b) is being left (or approached): not blocking.
-        and math.dist(a, (o.x, o.y)) > o.radius + inflation
-        and math.dist(b, (o.x, o.y)) > o.radius + inflation
-    ]
-    return min(blocking, key=lambda o: math.dist(a, (o.x, o.y)), default=None)
+    """The obstacle nearest ``a`` whose inflated disc the segment crosses, if any.
+
+    A disc that holds an end of the segment is being left (or approached): it blocks
+    only if the segment passes nearer its centre than that end is (traced, Hanoi: two
+    towers 0.96 m apart, the standoff at one inside the other's disc, and the straight
+    walk to it went through the other stack)."""
+
+    def blocks(o: Obstacle) -> bool:
+        reach = o.radius + inflation
+        centre = (o.x, o.y)
+        nearest, _ = segment_distance(a, b, centre)
+        if nearest >= reach:
+            return False
+        inside = [math.dist(end, centre) for end in (a, b) if math.dist(end, centre) <= reach]
+        return not inside or nearest < min(inside) - ENDPOINT_SLACK
+
+    return min(
+        (o for o in obstacles if blocks(o)), key=lambda o: math.dist(a, (o.x, o.y)), default=None
+    )
 
 
 def plan_route(

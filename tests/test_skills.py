@@ -14,7 +14,7 @@ from skills.grip import GripConfig, LossDetector
 from skills.pickup import Pickup, PickupConfig, PickupParams
 from skills.place import Place, PlaceParams
 from skills.reach import ReachError, box_grasp, hand_targets, posture_for
-from skills.routing import escape, free_travel, plan_route, route_clearance
+from skills.routing import escape, free_travel, plan_route, route_clearance, segment_distance
 from skills.standoff import (
     FLOOR_ARRIVAL_MARGIN,
     approach_yaw,
@@ -82,6 +82,18 @@ def test_route_from_just_outside_a_stack_keeps_its_clearance():
     route = plan_route((0.0, 0.0), (2.5, 0.9), [stack], inflation=0.40)
     assert route[-1] == (2.5, 0.9)
     assert route_clearance((0.0, 0.0), route, [stack]) >= 0.40 - 1e-9
+
+
+def test_route_to_a_standoff_inside_another_stacks_disc_goes_around_that_stack():
+    # Traced in Hanoi: towers 0.96 m apart; the standoff at l2 lies 0.58 m from l1, inside
+    # its inflated disc, and the robot was on l1's far side.
+    l1, l2 = Obstacle("l1", 1.617, -0.609, 0.25), Obstacle("l2", 1.047, -1.374, 0.25)
+    start, goal = (1.988, 0.390), (1.361, -1.127)
+    route = plan_route(start, goal, [l1, l2], inflation=0.70)
+    assert route[-1] == goal and len(route) >= 2
+    points = [start, *route]
+    nearest = min(segment_distance(p, q, (l1.x, l1.y))[0] for p, q in zip(points, points[1:]))
+    assert nearest >= math.dist(goal, (l1.x, l1.y)) - 0.03
 
 
 def test_route_is_straight_when_nothing_is_in_the_way():
