@@ -266,11 +266,7 @@ class GoTo(Skill):
         if leg.phase == "final turn":
             yaw_error = wrap_angle(self.target[2] - yaw)
             if abs(yaw_error) < 2 * cfg.tolerance_yaw:
-                # Stop and settle before any fine step: begun straight out of a turn in
-                # place, fine steps with a box fell within 2 s (7 of 18 nominal Hanoi
-                # episodes at 409a7c7 ended so, after final turns of up to 110°).
-                self._enter("settle", obs)
-                return self._stand(obs)
+                self._enter("fine", obs)
             return self._walk(obs, (0.0, 0.0, _clip(2.0 * yaw_error, cfg.max_turn_rate)))
         if leg.phase == "fine":
             # One open-loop correction: walk the remaining offset at a constant slow
