@@ -164,7 +164,7 @@ class GoTo(Skill):
         self.command = np.zeros(3)
         self._last_command_time = obs.time
         x, y, _ = obs.base_pose
-        inflation = self.footprint + self.config.clearance
+        inflation = self.inflation
         waypoints = plan_route((x, y), self.target[:2], obs.obstacles, inflation)
         leaving = self._stacks_left(obs)
         self.first_phase = "back off" if leaving else "waypoint"
@@ -182,10 +182,15 @@ class GoTo(Skill):
         self.timeout = self.config.timeout_base + self.config.timeout_per_m * length
         self.route_clearance = route_clearance((x, y), waypoints, obs.obstacles)
 
+    @property
+    def inflation(self) -> float:
+        """How far from a stack's disc the pelvis keeps: the robot's footprint and clearance."""
+        return self.footprint + self.config.clearance
+
     def _stacks_left(self, obs: Observation) -> list:
         """The stacks whose inflated discs hold the robot and that the target is beyond."""
         x, y, _ = obs.base_pose
-        margin = self.footprint + self.config.clearance
+        margin = self.inflation
         return [
             o
             for o in obs.obstacles
@@ -244,7 +249,7 @@ class GoTo(Skill):
                 # there passed over the edge of the box just placed, and the G1 fell on it).
                 self._enter("waypoint", obs)
                 self.leg.waypoints = plan_route(
-                    (x, y), self.target[:2], obs.obstacles, self.footprint + cfg.clearance
+                    (x, y), self.target[:2], obs.obstacles, self.inflation
                 )
             speed = cfg.back_speed
             return self._walk(obs, (speed * math.cos(angle), speed * math.sin(angle), 0.0))

@@ -79,26 +79,25 @@ def detour(
     Candidates lie on rings around the blocker, every 10°; a start just outside the
     inflated disc needs a point well beyond it (a chord between two points on the disc's
     rim cuts through it: traced, Hanoi, a G1 0.72 m from a stack walked into it)."""
-    centre = np.array([blocker.x, blocker.y])
-    best: tuple[float, Point] | None = None
     for ring in range(DETOUR_RINGS):
         radius = blocker.radius + inflation + DETOUR_MARGIN + ring * DETOUR_RING_STEP
-        for k in range(36):
-            angle = k * math.pi / 18
-            via = (
-                float(centre[0] + radius * math.cos(angle)),
-                float(centre[1] + radius * math.sin(angle)),
+        ring_points = [
+            (
+                blocker.x + radius * math.cos(k * math.pi / 18),
+                blocker.y + radius * math.sin(k * math.pi / 18),
             )
-            if first_blocking(start, via, obstacles, inflation) or first_blocking(
-                via, goal, obstacles, inflation
-            ):
-                continue
-            length = math.dist(start, via) + math.dist(via, goal)
-            if best is None or length < best[0]:
-                best = (length, via)
-        if best is not None:
-            return best[1]
+            for k in range(36)
+        ]
+        clear = [
+            via
+            for via in ring_points
+            if not first_blocking(start, via, obstacles, inflation)
+            and not first_blocking(via, goal, obstacles, inflation)
+        ]
+        if clear:
+            return min(clear, key=lambda via: math.dist(start, via) + math.dist(via, goal))
     # Nothing clear (stacks packed close): pass the blocker on the side the segment is on.
+    centre = np.array([blocker.x, blocker.y])
     _, closest = segment_distance(start, goal, (blocker.x, blocker.y))
     away = closest - centre
     if np.linalg.norm(away) < 1e-6:  # the segment runs through the centre: pass on its left
