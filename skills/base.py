@@ -131,6 +131,11 @@ class Skill(abc.ABC):
     def fail(self, reason: str) -> None:
         self._outcome = SkillOutcome(SkillStatus.FAILURE, reason)
 
+    @property
+    def phase_label(self) -> str:
+        """What the skill is doing now, for traces (empty for a skill without phases)."""
+        return ""
+
     def hold_directive(self, obs: Observation) -> Directive:
         """What to send once the skill is done: stand still (subclasses keep a held box)."""
         return Directive(stand=True)

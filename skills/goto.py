@@ -183,6 +183,10 @@ class GoTo(Skill):
         self.route_clearance = route_clearance((x, y), waypoints, obs.obstacles)
 
     @property
+    def phase_label(self) -> str:
+        return self.leg.phase
+
+    @property
     def inflation(self) -> float:
         """How far from a stack's disc the pelvis keeps: the robot's footprint and clearance."""
         return self.footprint + self.config.clearance

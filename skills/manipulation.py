@@ -51,6 +51,12 @@ class ManipulationSkill(Skill):
         self.phase, self.since = phase, obs.time
 
     @property
+    def phase_label(self) -> str:
+        if self.phase == "approach" and self.approach is not None:
+            return f"approach ({self.approach.phase_label})"
+        return self.phase
+
+    @property
     def _squat_body(self) -> BodyGeometry:
         """The body with the skill's squat limit (its config's ``squat_height``)."""
         low = max(self.body.min_height, self.config.squat_height)

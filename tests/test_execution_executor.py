@@ -71,6 +71,16 @@ def test_skill_failure_replans_and_recovers():
     assert len(of(records, "plan")) == 2
 
 
+def test_a_failed_pickup_walks_up_to_the_tower_again_before_the_next_try():
+    result, _, _ = run([Fault("pickup", 2, "fail", reason="box out of the hands' range")])
+    assert result.success
+    kinds = [s.kind for s in result.skills]
+    failed = next(i for i, s in enumerate(result.skills) if s.outcome == "failure")
+    # The replan does not count the robot as at the tower it failed at: it walks up again.
+    assert kinds[failed + 1 : failed + 3] == ["goto", "pickup"]
+    assert result.skills[failed + 1].action.endswith(result.skills[failed].action.split()[-1])
+
+
 def test_skill_that_reports_success_without_effect_is_caught_by_the_effect_check():
     result, _, world = run([Fault("place", 1, "no_effect")])
     assert result.success

@@ -180,6 +180,17 @@ def test_grasp_takes_the_faces_square_to_the_heading():
     assert np.linalg.norm(gap[:2]) == pytest.approx(0.3)
 
 
+def test_goto_reports_its_phase_for_traces():
+    robot = KinematicRobot()
+    goto = GoTo()
+    goto.start(robot.observe(), GoToParams((1.0, 0.0, 0.0)))
+    assert goto.phase_label == "hold"  # it stands a moment before the first step
+    obs = robot.observe()
+    for _ in range(200):
+        obs = robot.tick(goto.step(obs))
+    assert goto.phase_label in ("waypoint", "final turn", "fine", "settle")
+
+
 def test_loss_is_debounced():
     detector = LossDetector(GripConfig())
     closed = {"left": np.array([0.4, 0.05, 0.1]), "right": np.array([0.4, -0.05, 0.1])}

@@ -36,6 +36,7 @@ from hanoi_tamp.execution.tree import Failure, _Node, build_tree, new_namespace
 from hanoi_tamp.execution.world import World, WorldView
 from hanoi_tamp.planning import DEFAULT_PLANNER, GroundAction, SymbolicPlan, plan, validate_plan
 from hanoi_tamp.planning.plan import SET_DOWN_ACTIONS
+from hanoi_tamp.planning.state import ROBOT_START
 from hanoi_tamp.trace.schema import (
     ActionEndRecord,
     ActionStartRecord,
@@ -192,6 +193,11 @@ class ExecutionContext:
             return None, f"perception: {error}"
         self.spots.apply(view)
         view.state = self.goal.complete(view.state)
+        # The robot is at a place only while it stands near where a walk there ended;
+        # perception's nearest tower within 1.2 m is not enough to pick or place (traced:
+        # a GoTo stopped 48 cm short, the replans had the robot at the tower, and eight
+        # Pickups failed there without a step).
+        view.state.robot_at = ROBOT_START
         if self._at is not None:
             loc, target = self._at
             x, y, _ = view.robot_pose
@@ -284,6 +290,10 @@ class ExecutionContext:
             self.world.held_box = None
         elif outcome == "timeout":
             self.last_skill = None  # a stalled skill must not keep acting while the robot waits
+        if outcome != "success" and (call.grasps or call.releases):
+            # Walk up again before the next try: a Pickup that failed from where it stood
+            # (out of the hands' range, box not in view) fails the same way there again.
+            self._at = None
         self.invocations.append(
             SkillInvocation(
                 kind=call.kind,
@@ -397,7 +407,10 @@ class Executor:
             result = self._loop()
         except EpisodeEnded as end:
             if ctx.running is not None:
-                ctx.end_skill(ctx.running, "aborted", end.reason)
+                # Where in the skill it ended (a fall in a Pickup's approach or in its lift).
+                phase = getattr(ctx.running.skill, "phase_label", "")
+                reason = f"{end.reason} in phase {phase}" if phase else end.reason
+                ctx.end_skill(ctx.running, "aborted", reason)
             result = self._result(False, end.reason)
         finally:
             if ctx.running is not None:
