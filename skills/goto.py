@@ -18,6 +18,7 @@ chest height, lower speeds, and a failure as soon as the hands lose the box.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -105,8 +106,11 @@ CARRY_CONFIG = GoToConfig(
 )
 
 
-# The short walks Pickup makes to square up to a box it sees: fine steps to 3 cm.
+# The short walks Pickup and Place make to square up to a stack they see: fine steps to
+# 3 cm (with the carry's tolerance, Place's approach ended where it began, still too
+# close for its hands: traced, Hanoi seeds 1004 and 1006 at ac0c0d3).
 APPROACH_CONFIG = GoToConfig(tolerance_pos=0.03)
+CARRY_APPROACH_CONFIG = dataclasses.replace(CARRY_CONFIG, tolerance_pos=0.03)
 
 
 # m kept between the pelvis and any other stack's disc while stepping out of a stack (the

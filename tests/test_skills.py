@@ -532,3 +532,12 @@ def test_place_tells_the_box_rests_from_the_feet_losing_load():
     assert place._support_took_load(_loaded(1.2, 330.0))  # the floor took the box
     # Without foot force sensors there is no such signal.
     assert not Place()._support_took_load(_obs(1.2))
+
+
+@pytest.mark.parametrize("skill", [Pickup, Place])
+def test_an_approach_ends_well_inside_the_slack_the_hands_make_up(skill):
+    # An approach that stops anywhere within its tolerance must leave the target in the
+    # hands' range, or the skill fails "still out of range after an approach".
+    manipulation = skill()
+    slack = min(manipulation.config.lateral_slack, manipulation.config.forward_slack)
+    assert manipulation.goto_config.tolerance_pos <= slack / 2
