@@ -220,3 +220,27 @@ def test_the_first_step_is_with_the_foot_on_the_side_moved_to():
     assert first_swing((0.05, -0.046, 0.04)) == "right"
     assert first_swing((0.0, 0.05, -0.04)) == "left"
     assert first_swing((0.0, 0.0, 0.5)) == "left"  # turning left: the left foot leads
+
+
+def test_from_a_walk_to_a_turn_in_place_the_walk_ramps_down_before_the_turn_ramps_up(rig):
+    _, controller, proprio = rig
+    walk = Directive(velocity=(0.3, 0.0, 0.0), stand=False)
+    turn = Directive(velocity=(0.0, 0.0, 0.5), stand=False)
+    for _ in range(60):
+        controller.step(proprio, walk)
+    assert controller.velocity_ref[0] == pytest.approx(0.3)
+    refs = []
+    for _ in range(120):
+        controller.step(proprio, turn)
+        refs.append(controller.velocity_ref.copy())
+    refs = np.array(refs)
+    still = controller.config.still_speed
+    assert np.all(np.abs(refs[np.hypot(refs[:, 0], refs[:, 1]) > still, 2]) < 1e-9)
+    assert refs[-1] == pytest.approx([0.0, 0.0, 0.5])
+    refs = []
+    for _ in range(120):  # and back: the turn ramps down first
+        controller.step(proprio, walk)
+        refs.append(controller.velocity_ref.copy())
+    refs = np.array(refs)
+    turning = np.abs(refs[:, 2]) > controller.config.still_yaw_rate
+    assert np.all(refs[turning, 0] == 0.0) and refs[-1] == pytest.approx([0.3, 0.0, 0.0])

@@ -64,6 +64,8 @@ class WBCConfig:
     damping_compensation: float = 1.0  # share of the spec's nominal joint damping fed forward
     w_posture_legs: float = 0.02  # legs follow the tasks; posture only regularizes them
     max_accel: float = 0.6  # m/s² ramp of the commanded base velocity
+    still_speed: float = 0.03  # m/s: slower counts as not walking (for the ramp order)
+    still_yaw_rate: float = 0.05  # rad/s: slower counts as not turning
     height_rate: float = 0.25  # m/s ramp of the base height
     pitch_rate: float = 0.6  # rad/s ramp of the torso pitch
     arm_rate: float = 2.0  # rad/s ramp of arm joint targets
@@ -253,7 +255,18 @@ class ModelBasedWBC(WholeBodyController):
     # --- directive smoothing ------------------------------------------------
     def _smooth(self, directive: Directive) -> None:
         cfg, dt = self.config, self.control_dt
-        target_v = directive.planar_velocity()
+        target_v = np.array(directive.planar_velocity(), dtype=float)
+        # From a walk to a turn in place, or back, the one motion ramps down before the
+        # other ramps up: together they swing the body round over feet that are still
+        # carrying it forwards.
+        moving = np.hypot(*self.velocity_ref[:2]) > cfg.still_speed
+        turning = abs(self.velocity_ref[2]) > cfg.still_yaw_rate
+        if moving and np.hypot(*target_v[:2]) <= cfg.still_speed:
+            target_v[2] = np.clip(
+                target_v[2], -abs(self.velocity_ref[2]), abs(self.velocity_ref[2])
+            )
+        if turning and abs(target_v[2]) <= cfg.still_yaw_rate and not moving:
+            target_v[:2] = 0.0
         step = np.array([cfg.max_accel, cfg.max_accel, 2 * cfg.max_accel]) * dt
         self.velocity_ref += np.clip(target_v - self.velocity_ref, -step, step)
         height = directive.base_height if directive.base_height is not None else self.nominal_height
