@@ -48,7 +48,6 @@ class GoToConfig:
         0.18  # m/s on open floor (measured, 2 m walks after a turn: 0.35 fell 3/3, 0.15 1/3)
     )
     max_turn_rate: float = 0.6  # in-place turn
-    min_turn_rate: float = 0.12  # rad/s; an in-place turn's last degrees do not crawl
     fine_speed: float = 0.10  # fine positioning steps, any direction
     back_speed: float = 0.12  # stepping back from a stack
     heading_gain: float = 1.0  # yaw rate per rad of heading error while walking
@@ -300,14 +299,12 @@ class GoTo(Skill):
             heading_error = self._heading_error(obs)
             if abs(heading_error) < cfg.turn_done:
                 return self._pause(obs, then="waypoint")
-            return self._walk(obs, (0.0, 0.0, _turn_rate(heading_error, cfg)))
+            return self._walk(obs, (0.0, 0.0, _clip(2.0 * heading_error, cfg.max_turn_rate)))
         if leg.phase == "final turn":
             yaw_error = wrap_angle(self.target[2] - yaw)
-            # Turned out all the way in place: fine steps correct yaw poorly (traced at
-            # ac0c0d3: stopped at twice the tolerance, six corrections left 9-12°).
-            if abs(yaw_error) < cfg.tolerance_yaw:
+            if abs(yaw_error) < 2 * cfg.tolerance_yaw:
                 return self._pause(obs, then="fine")
-            return self._walk(obs, (0.0, 0.0, _turn_rate(yaw_error, cfg)))
+            return self._walk(obs, (0.0, 0.0, _clip(2.0 * yaw_error, cfg.max_turn_rate)))
         if leg.phase == "fine":
             # One open-loop correction: walk the remaining offset at a constant slow
             # velocity, then stand and measure again (feedback while stepping at a few
@@ -473,12 +470,6 @@ def _compose(frame: Pose, local: np.ndarray) -> Pose:
         frame[1] + s * local[0] + c * local[1],
         wrap_angle(frame[2] + local[2]),
     )
-
-
-def _turn_rate(error: float, cfg: GoToConfig) -> float:
-    """Yaw rate of an in-place turn: proportional, but no slower than ``min_turn_rate``."""
-    rate = max(abs(2.0 * error), cfg.min_turn_rate)
-    return math.copysign(min(rate, cfg.max_turn_rate), error)
 
 
 def _clip(value: float, limit: float) -> float:
