@@ -4,7 +4,9 @@ The route keeps a clearance from every perceived stack (:mod:`skills.routing`).
 The walk is a sequence of moves the controller does well: turn in place to face
 the next waypoint, walk forward with heading correction, turn in place to the
 final yaw, then fine steps (slow, any direction) until the pose is inside the
-tolerance, stand, settle, and check again.  Near a stack the robot first steps
+tolerance, stand, settle, and check again.  Each move begins from standing still:
+between two of them the command ramps down and the robot stands until its base
+is at rest.  Near a stack the robot first steps
 straight back from it, so it never turns with a box or an arm over a stack.
 
 The target may be tied to a perceived box (``anchor``, the top of the stack
@@ -179,13 +181,12 @@ class GoTo(Skill):
         x, y, _ = obs.base_pose
         inflation = self.inflation
         waypoints = plan_route((x, y), self.target[:2], obs.obstacles, inflation)
-        leaving = self._stacks_left(obs)
-        self.first_phase = "back off" if leaving else "waypoint"
-        if math.dist((x, y), self.target[:2]) < self.config.fine_radius:
-            # A short correction (Pickup and Place square up so): fine steps only (traced,
-            # Hanoi seed 1012: a Place's 10 cm approach backed off sideways from the stack
-            # for 8 s, turned and walked back, and timed out).
-            leaving, self.first_phase = [], "final turn"
+        # A short correction (Pickup and Place square up so) is fine steps only (traced,
+        # Hanoi seed 1012: a Place's 10 cm approach backed off sideways from the stack for
+        # 8 s, turned, walked back and timed out).
+        short = math.dist((x, y), self.target[:2]) < self.config.fine_radius
+        leaving = [] if short else self._stacks_left(obs)
+        self.first_phase = "final turn" if short else "back off" if leaving else "waypoint"
         # The way out of the stacks the robot stands in, clear of any stack behind it
         # (traced, Hanoi seed 1010: stepping straight back from one tower, the heels met
         # the box on the floor of the next one, 0.9 m away, and the G1 fell over it).
