@@ -4,9 +4,7 @@ The route keeps a clearance from every perceived stack (:mod:`skills.routing`).
 The walk is a sequence of moves the controller does well: turn in place to face
 the next waypoint, walk forward with heading correction, turn in place to the
 final yaw, then fine steps (slow, any direction) until the pose is inside the
-tolerance, stand, settle, and check again.  Each move begins from standing still:
-between two of them the command ramps down and the robot stands until its base
-is at rest.  Near a stack the robot first steps
+tolerance, stand, settle, and check again.  Near a stack the robot first steps
 straight back from it, so it never turns with a box or an arm over a stack.
 
 The target may be tied to a perceived box (``anchor``, the top of the stack
@@ -20,7 +18,6 @@ chest height, lower speeds, and a failure as soon as the hands lose the box.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -59,26 +56,18 @@ class GoToConfig:
     accel: float = 0.4  # m/s^2: speed commands ramp, the gait does not like jumps
     yaw_accel: float = 1.5  # rad/s^2
     turn_first: float = 0.35  # rad; larger heading errors are turned out in place before walking
-    turn_done: float = 0.08  # rad; an in-place turn towards a waypoint ends this close
     waypoint_radius: float = 0.15  # m; an intermediate waypoint counts as passed
     fine_radius: float = 0.25  # m; closer than this to the target: turn to yaw, fine steps
     tolerance_pos: float = 0.05  # m; arrival tolerance (3 cm did not converge: steps are coarser)
     tolerance_yaw: float = math.radians(4.0)
-    settle_time: float = 0.8  # s of standing at least before the arrival is checked
-    start_hold: float = 1.5  # s of standing at least before the first step
-    # Between two kinds of move (walk, turn in place, fine steps) the robot stops and stands
-    # still first: at least ``settle_time``, and until the base is slower than
-    # ``still_speed`` or ``still_timeout`` has passed (traced, Hanoi seeds 1006 and 1012:
-    # a sideways fine step begun straight out of a 90° turn in place with the box, or 0.8 s
-    # after a stop, swung the G1 sideways past its outer foot and it fell).
-    still_speed: float = 0.03  # m/s, the estimated base velocity
-    still_timeout: float = 4.0
+    settle_time: float = 0.8  # s of standing before the arrival is checked
+    start_hold: float = 1.5  # s of standing before the first step
     max_fine_tries: int = 6
     forward_undershoot: float = 0.7  # share of a forward fine correction commanded
     fine_min_time: float = 1.0  # s; a fine correction lasts at least this (two steps)
     clearance: float = 0.15  # m between the robot's footprint and any stack
     timeout_per_m: float = 12.0  # s of timeout per metre of route, plus timeout_base
-    timeout_base: float = 40.0
+    timeout_base: float = 25.0
     anchor_gain: float = 0.2  # share of an anchor detection's correction taken per update
     anchor_max_age: float = 0.15  # s; older detections of the anchor are not followed
 
@@ -108,11 +97,8 @@ CARRY_CONFIG = GoToConfig(
 )
 
 
-# The short walks Pickup and Place make to square up to a stack they see: fine steps to
-# 3 cm (with the carry's tolerance, Place's approach ended where it began, still too
-# close for its hands: traced, Hanoi seeds 1004 and 1006 at ac0c0d3).
+# The short walks Pickup makes to square up to a box it sees: fine steps to 3 cm.
 APPROACH_CONFIG = GoToConfig(tolerance_pos=0.03)
-CARRY_APPROACH_CONFIG = dataclasses.replace(CARRY_CONFIG, tolerance_pos=0.03)
 
 
 # m kept between the pelvis and any other stack's disc while stepping out of a stack (the
@@ -126,9 +112,8 @@ ESCAPE_MARGIN = 0.10  # m beyond a stack's inflated disc the back-off ends (then
 class _Leg:
     """What the walk is doing now."""
 
-    phase: str  # "hold", "back off", "waypoint", "turn", "pause", "final turn", "fine", "settle"
+    phase: str  # "hold", "back off", "waypoint", "final turn", "fine", "settle"
     since: float = 0.0
-    then: str = ""  # the phase a pause leads to
     tries: int = 0
     waypoints: list[tuple[float, float]] = field(default_factory=list)
     command: tuple[float, float, float] | None = None  # a fine correction's fixed velocity
@@ -181,12 +166,8 @@ class GoTo(Skill):
         x, y, _ = obs.base_pose
         inflation = self.inflation
         waypoints = plan_route((x, y), self.target[:2], obs.obstacles, inflation)
-        # A short correction (Pickup and Place square up so) is fine steps only (traced,
-        # Hanoi seed 1012: a Place's 10 cm approach backed off sideways from the stack for
-        # 8 s, turned, walked back and timed out).
-        short = math.dist((x, y), self.target[:2]) < self.config.fine_radius
-        leaving = [] if short else self._stacks_left(obs)
-        self.first_phase = "final turn" if short else "back off" if leaving else "waypoint"
+        leaving = self._stacks_left(obs)
+        self.first_phase = "back off" if leaving else "waypoint"
         # The way out of the stacks the robot stands in, clear of any stack behind it
         # (traced, Hanoi seed 1010: stepping straight back from one tower, the heels met
         # the box on the floor of the next one, 0.9 m away, and the G1 fell over it).
@@ -260,7 +241,7 @@ class GoTo(Skill):
             # Stand a moment first: a walk begun while the feet are still coming together
             # after the last skill's stop starts too fast (measured: the G1 fell 4 s into a
             # walk begun 0.8 s after a stop, not 2.8 s after).
-            if self._still(obs, cfg.start_hold):
+            if obs.time - leg.since >= cfg.start_hold:
                 self._enter(self.first_phase, obs)
             return self._stand(obs)
         if leg.phase == "back off":
@@ -270,8 +251,10 @@ class GoTo(Skill):
                 # Out of the stack's disc, the route is planned again: from inside it, the
                 # disc did not count as in the way (traced, Hanoi: the straight route from
                 # there passed over the edge of the box just placed, and the G1 fell on it).
-                leg.waypoints = plan_route((x, y), self.target[:2], obs.obstacles, self.inflation)
-                return self._pause(obs, then="waypoint")
+                self._enter("waypoint", obs)
+                self.leg.waypoints = plan_route(
+                    (x, y), self.target[:2], obs.obstacles, self.inflation
+                )
             speed = cfg.back_speed
             return self._walk(obs, (speed * math.cos(angle), speed * math.sin(angle), 0.0))
         if leg.phase == "waypoint":
@@ -279,32 +262,20 @@ class GoTo(Skill):
             distance = math.hypot(gx - x, gy - y)
             last = len(leg.waypoints) == 1
             if last and distance < cfg.fine_radius:
-                return self._pause(obs, then="final turn")
-            if not last and distance < cfg.waypoint_radius:
+                self._enter("final turn", obs)
+            elif not last and distance < cfg.waypoint_radius:
                 leg.waypoints.pop(0)
-                return self._walk(obs, tuple(self.command))
-            heading_error = self._heading_error(obs)
+            heading_error = wrap_angle(math.atan2(gy - y, gx - x) - yaw)
             if abs(heading_error) > cfg.turn_first:
-                if self._walking():
-                    return self._pause(obs, then="turn")
-                self._enter("turn", obs)
-                return self._walk(obs, (0.0, 0.0, 0.0))
-            # Slow down towards the fine radius: the stop there comes from a slow walk.
-            approach = distance - cfg.fine_radius if last else distance
-            speed = min(cfg.max_speed, 0.6 * max(approach, 0.0) + 0.06) * math.cos(heading_error)
+                return self._walk(obs, (0.0, 0.0, _clip(2.0 * heading_error, cfg.max_turn_rate)))
+            speed = min(cfg.max_speed, 0.6 * distance + 0.05) * math.cos(heading_error)
             return self._walk(
                 obs, (speed, 0.0, _clip(cfg.heading_gain * heading_error, cfg.walk_turn_rate))
             )
-        if leg.phase == "turn":
-            # In place, until facing the next waypoint closely (then a walk starts straight).
-            heading_error = self._heading_error(obs)
-            if abs(heading_error) < cfg.turn_done:
-                return self._pause(obs, then="waypoint")
-            return self._walk(obs, (0.0, 0.0, _clip(2.0 * heading_error, cfg.max_turn_rate)))
         if leg.phase == "final turn":
             yaw_error = wrap_angle(self.target[2] - yaw)
             if abs(yaw_error) < 2 * cfg.tolerance_yaw:
-                return self._pause(obs, then="fine")
+                self._enter("fine", obs)
             return self._walk(obs, (0.0, 0.0, _clip(2.0 * yaw_error, cfg.max_turn_rate)))
         if leg.phase == "fine":
             # One open-loop correction: walk the remaining offset at a constant slow
@@ -327,10 +298,8 @@ class GoTo(Skill):
                 self._enter("settle", obs)
                 return self._stand(obs)
             return self._walk(obs, leg.command)
-        if leg.phase == "pause":
-            return self._paused(obs)
         # settle: stand still, then check
-        if not self._still(obs, cfg.settle_time):
+        if obs.time - leg.since < cfg.settle_time:
             return self._stand(obs)
         ex, ey = self.error(obs)
         self.final_error = (ex, ey)
@@ -355,38 +324,6 @@ class GoTo(Skill):
             math.hypot(self.target[0] - x, self.target[1] - y),
             abs(wrap_angle(self.target[2] - yaw)),
         )
-
-    def _still(self, obs: Observation, at_least: float) -> bool:
-        """Standing in this phase for ``at_least`` s and the base has come to rest."""
-        standing = obs.time - self.leg.since
-        speed = float(np.hypot(*obs.diagnostics.base_velocity[:2]))
-        cfg = self.config
-        return standing >= at_least and (speed < cfg.still_speed or standing >= cfg.still_timeout)
-
-    def _walking(self, turning: bool = False) -> bool:
-        """The ramped command still walks (or, with ``turning``, turns)."""
-        moving = np.hypot(*self.command[:2]) > 0.02
-        return bool(moving or (turning and abs(self.command[2]) > 0.05))
-
-    def _heading_error(self, obs: Observation) -> float:
-        """Yaw from the robot's heading to the next waypoint, rad."""
-        x, y, yaw = obs.base_pose
-        gx, gy = self.leg.waypoints[0]
-        return wrap_angle(math.atan2(gy - y, gx - x) - yaw)
-
-    def _pause(self, obs: Observation, then: str) -> Directive:
-        """Ramp the walk down, stand still, then go on with phase ``then``."""
-        self._enter("pause", obs)
-        self.leg.then = then
-        return self._paused(obs)
-
-    def _paused(self, obs: Observation) -> Directive:
-        if self._walking(turning=True):  # ramp the walk down, then stand
-            self.leg.since = obs.time
-            return self._walk(obs, (0.0, 0.0, 0.0))
-        if self._still(obs, self.config.settle_time):
-            self._enter(self.leg.then, obs)
-        return self._stand(obs)
 
     def _enter(self, phase: str, obs: Observation) -> None:
         self.leg = _Leg(phase, since=obs.time, tries=self.leg.tries, waypoints=self.leg.waypoints)

@@ -18,7 +18,7 @@ import numpy as np
 
 from skills.base import Observation, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
-from skills.goto import CARRY_APPROACH_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
+from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
 from skills.grip import (
     GripConfig,
     carry_directive,
@@ -107,7 +107,7 @@ class Place(ManipulationSkill):
         body: BodyGeometry = G1_BODY,
         goto: GoToConfig | None = None,
     ):
-        super().__init__(config or PlaceConfig(), grip, body, goto or CARRY_APPROACH_CONFIG)
+        super().__init__(config or PlaceConfig(), grip, body, goto or CARRY_CONFIG)
         self.params: PlaceParams | None = None
         self.size = np.full(3, 0.3)
         self.support = 0.0

@@ -188,7 +188,7 @@ def test_goto_reports_its_phase_for_traces():
     obs = robot.observe()
     for _ in range(200):
         obs = robot.tick(goto.step(obs))
-    assert goto.phase_label in ("waypoint", "turn", "pause", "final turn", "fine", "settle")
+    assert goto.phase_label in ("waypoint", "final turn", "fine", "settle")
 
 
 def test_loss_is_debounced():
@@ -223,85 +223,6 @@ def test_goto_steps_out_from_between_two_stacks_without_backing_into_the_one_beh
         if goto.leg.phase in ("hold", "back off"):
             gap = min(gap, math.dist(robot.pose[:2], (behind.x, behind.y)) - behind.radius)
     assert gap >= 0.55 - 0.24 - 0.01  # never nearer the stack behind than it started
-
-
-def _kind(directive) -> str:
-    """What a directive asks of the legs: stand, walk, turn (in place) or ramp."""
-    if directive.stand or directive.velocity is None:
-        return "stand"
-    vx, vy, wz = directive.velocity
-    if math.hypot(vx, vy) > 0.02:
-        return "walk"
-    return "turn" if abs(wz) > 0.05 else "ramp"
-
-
-def test_goto_ramps_down_and_stands_between_a_walk_and_a_turn_in_place():
-    robot = KinematicRobot()
-    goto = GoTo()
-    obs = robot.observe()
-    goto.start(obs, GoToParams((1.5, 0.6, math.pi / 2)))
-    kinds, speeds = [], []
-    for _ in range(4000):
-        directive = goto.step(obs)
-        # fine steps combine all three velocities by design
-        kinds.append("fine" if goto.leg.phase == "fine" else _kind(directive))
-        speeds.append(0.0 if directive.stand else math.hypot(*directive.velocity[:2]))
-        obs = robot.tick(directive)
-        if goto.status.done:
-            break
-    assert goto.status.status is SkillStatus.SUCCESS, goto.status.reason
-    moves = [k for k in kinds if k != "ramp"]
-    changes = [(a, b) for a, b in zip(moves, moves[1:], strict=False) if a != b]
-    assert ("walk", "stand") in changes and ("stand", "turn") in changes
-    assert not {("walk", "turn"), ("turn", "walk")} & set(changes)
-    stops = [
-        speeds[i - 1]
-        for i in range(1, len(kinds))
-        if kinds[i] == "stand" and kinds[i - 1] in ("walk", "ramp")
-    ]
-    assert max(stops) < 0.03  # every stop comes out of a ramped-down walk
-
-
-class SwayingRobot(KinematicRobot):
-    """Reports the base still moving (0.1 m/s) until ``until`` s."""
-
-    def __init__(self, until: float, **kwargs):
-        super().__init__(**kwargs)
-        self.until = until
-
-    def observe(self) -> Observation:
-        obs = super().observe()
-        if self.t < self.until:
-            obs.diagnostics.base_velocity = np.array([0.1, 0.0, 0.0])
-        return obs
-
-
-def test_goto_waits_for_the_base_to_come_to_rest_before_its_first_step():
-    robot = SwayingRobot(until=3.0)
-    goto = GoTo()
-    obs = robot.observe()
-    goto.start(obs, GoToParams((1.0, 0.0, 0.0)))
-    directive = goto.step(obs)
-    while directive.stand:
-        obs = robot.tick(directive)
-        directive = goto.step(obs)
-    assert 3.0 <= robot.t < goto.config.still_timeout
-
-
-def test_a_short_correction_next_to_a_stack_is_fine_steps_only():
-    stack = Obstacle("l1", 0.45, 0.0, 0.2)
-    robot = KinematicRobot(obstacles=[stack])
-    goto = GoTo(GoToConfig(tolerance_pos=0.03))
-    obs = robot.observe()
-    goto.start(obs, GoToParams((-0.1, 0.05, 0.0)))
-    phases = set()
-    for _ in range(2000):
-        obs = robot.tick(goto.step(obs))
-        phases.add(goto.leg.phase)
-        if goto.status.done:
-            break
-    assert goto.status.status is SkillStatus.SUCCESS, goto.status.reason
-    assert phases.isdisjoint({"back off", "waypoint", "turn"})
 
 
 def test_goto_times_out_with_a_reason():
@@ -532,12 +453,3 @@ def test_place_tells_the_box_rests_from_the_feet_losing_load():
     assert place._support_took_load(_loaded(1.2, 330.0))  # the floor took the box
     # Without foot force sensors there is no such signal.
     assert not Place()._support_took_load(_obs(1.2))
-
-
-@pytest.mark.parametrize("skill", [Pickup, Place])
-def test_an_approach_ends_well_inside_the_slack_the_hands_make_up(skill):
-    # An approach that stops anywhere within its tolerance must leave the target in the
-    # hands' range, or the skill fails "still out of range after an approach".
-    manipulation = skill()
-    slack = min(manipulation.config.lateral_slack, manipulation.config.forward_slack)
-    assert manipulation.goto_config.tolerance_pos <= slack / 2
