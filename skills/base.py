@@ -22,6 +22,11 @@ from wbc.signals import Proprioception
 SKILL_DT = 0.02
 """s; skills are stepped at 50 Hz, the controller at its own (faster) rate."""
 
+FINISH_SETTLED = 0.5
+"""s the controller must report the robot settled before a skill's success counts."""
+FINISH_WAIT = 5.0
+"""s at most a succeeded skill waits for that; then its success counts anyway."""
+
 
 class SkillStatus(enum.Enum):
     RUNNING = "running"
@@ -95,11 +100,36 @@ class SkillOutcome:
 RUNNING = SkillOutcome(SkillStatus.RUNNING)
 
 
+class Settledness:
+    """How long the controller has reported the robot settled (``Diagnostics.settled``).
+
+    Ask on every tick: a gap in the asking starts the count again."""
+
+    def __init__(self) -> None:
+        self._since: float | None = None
+        self._last = -math.inf
+
+    def held(self, obs: Observation) -> float:
+        """Seconds the robot has been settled up to now (0 when it is not)."""
+        if not obs.diagnostics.settled or obs.time - self._last > 1.5 * SKILL_DT:
+            self._since = None
+        self._last = obs.time
+        if not obs.diagnostics.settled:
+            return 0.0
+        if self._since is None:
+            self._since = obs.time
+        return obs.time - self._since
+
+
 class Skill(abc.ABC):
     """``start(observation, params)``, then ``step(observation) -> Directive`` until done.
 
     ``status`` is RUNNING until the skill ends; after SUCCESS or FAILURE,
-    ``step`` keeps returning a safe holding directive.
+    ``step`` keeps returning a safe holding directive.  A success counts once the
+    robot has settled (``FINISH_SETTLED``): the next skill starts from still feet,
+    not in the middle of a step that catches the last motion (traced, Hanoi: a Place
+    stepped back during a capture step, and the GoTo after it began with a falling
+    robot).
     """
 
     name: str = "skill"
@@ -107,6 +137,8 @@ class Skill(abc.ABC):
     def __init__(self) -> None:
         self._outcome = RUNNING
         self._started_at = 0.0
+        self._finishing_since: float | None = None  # succeeded; waiting to settle
+        self.settledness = Settledness()
 
     @property
     def status(self) -> SkillOutcome:
@@ -118,15 +150,27 @@ class Skill(abc.ABC):
     def start(self, obs: Observation, params: object) -> None:
         self._outcome = RUNNING
         self._started_at = obs.time
+        self._finishing_since = None
         self._start(obs, params)
 
     def step(self, obs: Observation) -> Directive:
         if self._outcome.done:
             return self.hold_directive(obs)
+        if self._finishing_since is not None:
+            settled = self.settledness.held(obs) >= FINISH_SETTLED
+            if settled or obs.time - self._finishing_since >= FINISH_WAIT:
+                self._outcome = SkillOutcome(SkillStatus.SUCCESS)
+            return self.hold_directive(obs)
         return self._step(obs)
 
-    def succeed(self) -> None:
-        self._outcome = SkillOutcome(SkillStatus.SUCCESS)
+    @property
+    def succeeded(self) -> bool:
+        """The skill has done its work (its success may still wait for the robot to settle)."""
+        return self._finishing_since is not None or self._outcome.status is SkillStatus.SUCCESS
+
+    def succeed(self, obs: Observation) -> None:
+        """The work is done; the success counts once the robot has settled."""
+        self._finishing_since = obs.time
 
     def fail(self, reason: str) -> None:
         self._outcome = SkillOutcome(SkillStatus.FAILURE, reason)

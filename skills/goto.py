@@ -60,8 +60,9 @@ class GoToConfig:
     fine_radius: float = 0.25  # m; closer than this to the target: turn to yaw, fine steps
     tolerance_pos: float = 0.05  # m; arrival tolerance (3 cm did not converge: steps are coarser)
     tolerance_yaw: float = math.radians(4.0)
-    settle_time: float = 0.8  # s of standing before the arrival is checked
-    start_hold: float = 1.5  # s of standing before the first step
+    settle_time: float = 0.8  # s of standing settled before the arrival is checked
+    start_hold: float = 1.5  # s of standing settled (the controller says) before the first step
+    start_hold_max: float = 6.0  # s; the first step comes by then, settled or not
     max_fine_tries: int = 6
     forward_undershoot: float = 0.7  # share of a forward fine correction commanded
     fine_min_time: float = 1.0  # s; a fine correction lasts at least this (two steps)
@@ -241,7 +242,8 @@ class GoTo(Skill):
             # Stand a moment first: a walk begun while the feet are still coming together
             # after the last skill's stop starts too fast (measured: the G1 fell 4 s into a
             # walk begun 0.8 s after a stop, not 2.8 s after).
-            if obs.time - leg.since >= cfg.start_hold:
+            settled = self.settledness.held(obs) >= cfg.start_hold
+            if settled or obs.time - leg.since >= cfg.start_hold_max:
                 self._enter(self.first_phase, obs)
             return self._stand(obs)
         if leg.phase == "back off":
@@ -298,13 +300,16 @@ class GoTo(Skill):
                 self._enter("settle", obs)
                 return self._stand(obs)
             return self._walk(obs, leg.command)
-        # settle: stand still, then check
-        if obs.time - leg.since < cfg.settle_time:
+        # settle: stand still until the controller says the robot has settled, then check
+        # (a fine correction begun while the last one's stop was still being caught
+        # starts from a moving DCM)
+        settled = self.settledness.held(obs) >= cfg.settle_time
+        if not settled and obs.time - leg.since < cfg.settle_time + cfg.start_hold_max:
             return self._stand(obs)
         ex, ey = self.error(obs)
         self.final_error = (ex, ey)
         if ex <= cfg.tolerance_pos and ey <= cfg.tolerance_yaw:
-            self.succeed()
+            self.succeed(obs)
             return self._stand(obs)
         leg.tries += 1
         if leg.tries > cfg.max_fine_tries:

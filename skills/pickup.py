@@ -115,7 +115,7 @@ class Pickup(ManipulationSkill):
         self._enter("perceive", obs)
 
     def hold_directive(self, obs: Observation) -> Directive:
-        if self.status.status.value == "success" and self.grasp is not None:
+        if self.succeeded and self.grasp is not None:
             return carry_directive(self.grasp.width, self.grip, self.palm_pitch, stand=True)
         if self.posture is not None and self.phase in ("squeeze", "lift"):
             # Failed holding on: put the hands down gently at the current height.
@@ -275,7 +275,7 @@ class Pickup(ManipulationSkill):
             if risen is not None and box.age < 1.0 and risen < cfg.lift_check:
                 self.fail(f"box did not come up with the hands (rose {risen * 100:.1f} cm)")
                 return self.hold_directive(obs)
-            self.succeed()
+            self.succeed(obs)
             return self.hold_directive(obs)
         # Stand up with the box where it is (first half), then draw it in (second half):
         # drawn in while still low, it swings out of the palms.

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skills.base import Observation, wrap_angle
+from skills.base import FINISH_SETTLED, Observation, wrap_angle
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
 from skills.grip import (
@@ -66,6 +66,10 @@ class PlaceConfig:
     release_time: float = 1.0  # s to open the hands
     withdraw_time: float = 2.0  # s to draw the open hands back
     rise_time: float = 2.5  # s to stand up
+    # s at most waited after rise_time for the controller to say the robot has settled
+    # before stepping back (traced, Hanoi DR seed 1017: rising from the floor hinge ended
+    # in a capture step, the step back began in its swing and the G1 fell sideways)
+    rise_settle_max: float = 5.0
     # m outside the box's faces the empty hands are held, forwards at chest height, while
     # standing up (traced: rising from the floor hinge with the arms let go, they swung
     # back and the G1 tipped over backwards; held forwards, it stood)
@@ -315,7 +319,9 @@ class Place(ManipulationSkill):
 
     def _phase_rise(self, obs: Observation) -> Directive:
         cfg, grip = self.config, self.grip
-        if self._in_phase(obs) > cfg.rise_time:
+        settled = self.settledness.held(obs) >= FINISH_SETTLED
+        risen = self._in_phase(obs) > cfg.rise_time
+        if risen and (settled or self._in_phase(obs) > cfg.rise_time + cfg.rise_settle_max):
             self.step_back_from = obs.base_pose[:2]
             # No further than keeps the heels off a stack behind (traced, Hanoi seed 1010:
             # the next tower's box, 0.9 m behind the one set on, was under the heels).
@@ -361,7 +367,7 @@ class Place(ManipulationSkill):
                 f"{height_error * 100:.0f} cm off its height"
             )
         else:
-            self.succeed()
+            self.succeed(obs)
         return Directive(stand=True)
 
 

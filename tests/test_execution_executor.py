@@ -81,6 +81,15 @@ def test_a_failed_pickup_walks_up_to_the_tower_again_before_the_next_try():
     assert result.skills[failed + 1].action.endswith(result.skills[failed].action.split()[-1])
 
 
+def test_a_directive_the_controller_refuses_fails_the_skill_and_replans():
+    result, records, world = run([Fault("pickup", 1, "refuse")])
+    assert result.success, result.reason
+    failed = [s for s in result.skills if s.outcome == "failure"]
+    assert [s.kind for s in failed] == ["pickup"]
+    assert "controller refused" in failed[0].reason and "beyond reach" in failed[0].reason
+    assert [r.cause for r in result.replans] == ["skill"]
+
+
 def test_skill_that_reports_success_without_effect_is_caught_by_the_effect_check():
     result, _, world = run([Fault("place", 1, "no_effect")])
     assert result.success

@@ -26,6 +26,9 @@ class Diagnostics:
     support: str = "double"  # "double", "left", "right" (the stance foot)
     com_error: float = 0.0  # m, planar, measured vs planned
     dcm_error: float = 0.0  # m, planar
+    # standing on both feet by choice (not stepping, not recovering from a push) with a
+    # small DCM error: a skill may start the next motion (controllers that cannot tell: True)
+    settled: bool = True
     base_height: float = 0.0  # m, estimated
     base_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # estimated, world
     tracking: dict[str, float] = field(default_factory=dict)  # task -> error norm

@@ -66,6 +66,7 @@ class WBCConfig:
     max_accel: float = 0.6  # m/s² ramp of the commanded base velocity
     still_speed: float = 0.03  # m/s: slower counts as not walking (for the ramp order)
     still_yaw_rate: float = 0.05  # rad/s: slower counts as not turning
+    settled_dcm_error: float = 0.03  # m; standing with less DCM error counts as settled
     height_rate: float = 0.25  # m/s ramp of the base height
     pitch_rate: float = 0.6  # rad/s ramp of the torso pitch
     arm_rate: float = 2.0  # rad/s ramp of arm joint targets
@@ -534,6 +535,9 @@ class ModelBasedWBC(WholeBodyController):
             time=proprio.time,
             support=self._support_name(gait),
             dcm_error=float(np.linalg.norm(dcm_error)),
+            settled=self.gait.phase == "stand"
+            and not self.gait.recovering
+            and float(np.linalg.norm(dcm_error)) < cfg.settled_dcm_error,
             com_error=float(np.linalg.norm(com[:2] - gait.dcm_ref)),
             base_height=float(base_z),
             base_velocity=state.vel.copy(),

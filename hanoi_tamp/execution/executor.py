@@ -54,6 +54,7 @@ from hanoi_tamp.trace.schema import (
     SummaryRecord,
 )
 from hanoi_tamp.world.symbolic import PerceptionError
+from wbc.errors import DirectiveError
 
 log = logging.getLogger(__name__)
 
@@ -160,6 +161,16 @@ class ExecutionContext:
         self.obs = self.world.tick(directive)
         self.after_tick()
 
+    def step_skill(self, skill: Any) -> None:
+        """One skill period of ``skill``; a directive the controller refuses fails the skill."""
+        try:
+            self.tick(skill.step(self.obs))
+        except DirectiveError as error:
+            # The controller checks a directive before it acts on it, so nothing has moved:
+            # the skill fails with the reason and its holding directive goes instead.
+            skill.fail(f"the controller refused its directive: {error}")
+            self.tick(skill.step(self.obs))
+
     def idle(self) -> None:
         """One skill period standing still (holding a box if the last skill holds one)."""
         skill = self.last_skill
@@ -241,7 +252,7 @@ class ExecutionContext:
                 if self.world.time - running.start >= running.timeout:
                     self.end_skill(running, "timeout", "looking around")
                     return None
-                self.tick(running.skill.step(self.obs))
+                self.step_skill(running.skill)
             outcome = running.skill.status
             self.end_skill(running, outcome.status.value, outcome.reason)
             for _ in range(int(round(self.config.replan_settle / 0.02))):

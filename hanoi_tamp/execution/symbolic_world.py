@@ -7,7 +7,7 @@ episode of 3-box Hanoi runs in well under a second.  The skills act on the
 world's own state and geometry, not on the plan, so the executor's checks are
 really tested.  :class:`Fault` injects failures: a skill that fails, one that
 reports success without an effect, a box knocked off a tower, a dropped box, a
-fall.
+fall, a directive the controller refuses.
 
 Example::
 
@@ -30,6 +30,7 @@ from hanoi_tamp.trace.schema import GroundTruthEvent, StateSampleRecord
 from hanoi_tamp.world.instance import HanoiInstance
 from hanoi_tamp.world.symbolic import SPOT_PREFIX
 from skills.base import SKILL_DT, SkillOutcome, SkillStatus
+from wbc.errors import DirectiveError
 
 WALK_SPEED = 0.5  # m/s
 TURN_RATE = 1.0  # rad/s
@@ -39,7 +40,9 @@ PLACE_TOLERANCE = 0.3  # m; a box set down this close to a tower stands in it
 AT_RADIUS = 1.2  # m; as perception's robot_at_radius
 
 
-FaultEffect = Literal["fail", "no_effect", "fall", "drop", "knock"]
+FaultEffect = Literal["fail", "no_effect", "fall", "drop", "knock", "refuse"]
+REFUSED = "refused directive"
+"""What a stand-in skill sends for a ``refuse`` fault; the world's tick refuses it."""
 
 
 @dataclass
@@ -50,6 +53,8 @@ class Fault:
     success, the world unchanged.  ``fall``: the robot falls.  ``drop``: the held
     box falls to the floor beside the robot and the skill fails.  ``knock``: the
     skill succeeds but ``box`` is knocked off its stack onto the floor nearby.
+    ``refuse``: the skill sends a directive the controller refuses (as the WBC does
+    with a hand target beyond reach).
     """
 
     kind: str
@@ -114,6 +119,8 @@ class SymbolicWorld:
         return self.observe()
 
     def tick(self, directive: Any) -> SymbolicObservation:
+        if directive == REFUSED:
+            raise DirectiveError("hand right target 0.90 m from the base is beyond reach")
         self._time = round(self._time + SKILL_DT, 9)
         return self.observe()
 
@@ -236,10 +243,17 @@ class SymbolicSkill:
             return math.hypot(tx - x, ty - y) / WALK_SPEED + turn / TURN_RATE + SKILL_DT
         return MANIPULATION_TIME
 
-    def step(self, obs: SymbolicObservation) -> None:
-        if self._outcome.status is SkillStatus.RUNNING and obs.time + 1e-9 >= self._done_at:
+    def step(self, obs: SymbolicObservation) -> str | None:
+        if self._outcome.status is not SkillStatus.RUNNING:
+            return None
+        if self._fault is not None and self._fault.effect == "refuse":
+            return REFUSED
+        if obs.time + 1e-9 >= self._done_at:
             self._finish()
         return None
+
+    def fail(self, reason: str) -> None:
+        self._end(SkillStatus.FAILURE, reason)
 
     def _end(self, status: SkillStatus, reason: str = "") -> None:
         self._outcome = SkillOutcome(status, reason)

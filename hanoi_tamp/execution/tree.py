@@ -169,7 +169,7 @@ class RunSkill(_Node):
                 ctx.end_skill(running, "timeout", f"no result after {running.timeout:g} s")
                 reason = f"{running.call.kind} timed out after {running.timeout:g} s"
                 return self.fail("timeout", reason, self.index, self.action)
-            ctx.tick(running.skill.step(ctx.obs))
+            ctx.step_skill(running.skill)
         outcome = running.skill.status
         if not outcome.done:
             return Status.RUNNING
