@@ -255,6 +255,24 @@ def test_an_unknown_contact_mesh_is_refused():
         build_scene(sample_instance(0), robot)
 
 
+def test_collision_excludes_keep_the_pelvis_and_hip_roll_links_apart():
+    import mujoco
+
+    robot = load_robot("g1")
+    model, _ = build_scene(sample_instance(0), robot)
+    pairs = set()
+    for signature in model.exclude_signature:
+        first, second = int(signature) >> 16, int(signature) & 0xFFFF
+        pairs.add(frozenset((model.body(first).name, model.body(second).name)))
+    assert pairs == {frozenset(pair) for pair in robot.collision_excludes}
+    assert frozenset(("pelvis", "left_hip_roll_link")) in pairs
+    # the rest of the robot still collides with itself (no blanket self-collision off)
+    assert not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    bad = robot.model_copy(update={"collision_excludes": [("pelvis", "tail_link")]})
+    with pytest.raises(BadInputError, match=r"collision_excludes names \['tail_link'\]"):
+        build_scene(sample_instance(0), bad)
+
+
 def test_every_tower_is_an_obstacle_even_with_its_stack_unseen_or_carried():
     from hanoi_tamp.backends.session import UNSEEN_STACK_RADIUS, stack_obstacles
     from skills.base import BoxObservation

@@ -105,6 +105,11 @@ class RobotSpec(BaseModel):
         "face over a patch, which resists turning about the contact normal; MuJoCo's point "
         "contact needs it stated (about 2/3 of the patch radius times the sliding friction)",
     )
+    collision_excludes: list[tuple[str, str]] = Field(
+        default_factory=list,
+        description="pairs of the robot's bodies that never collide: links whose convex-hull "
+        "collision meshes overlap where the real, concave parts clear each other",
+    )
     camera: CameraSpec
     standing_pose: dict[str, float] = Field(description="joint angles, rad; others 0")
     nominal_base_height: float = Field(description="pelvis height in the standing pose, m")

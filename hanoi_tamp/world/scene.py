@@ -276,6 +276,19 @@ def _enable_contact_meshes(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
         )
 
 
+def _exclude_collisions(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
+    """No contacts between the spec's ``collision_excludes`` body pairs."""
+    bodies = {body.name for body in spec.bodies}
+    for first, second in robot.collision_excludes:
+        missing = sorted({first, second} - bodies)
+        if missing:
+            raise BadInputError(
+                f"robot {robot.name}: collision_excludes names {missing}, not bodies of its MJCF"
+            )
+        exclude = spec.add_exclude()
+        exclude.bodyname1, exclude.bodyname2 = first, second
+
+
 def build_spec(instance: HanoiInstance, robot: RobotSpec, physics_dt: float = PHYSICS_DT):
     """The scene as an MjSpec (not compiled), for callers that want to add more."""
     spec = mujoco.MjSpec.from_file(str(robot.mjcf_path()))
@@ -296,6 +309,7 @@ def build_spec(instance: HanoiInstance, robot: RobotSpec, physics_dt: float = PH
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
     _enable_contact_meshes(spec, robot)
+    _exclude_collisions(spec, robot)
     _replace_actuators(spec, robot)
     _add_robot_frames(spec, robot)
     _add_visuals(spec)

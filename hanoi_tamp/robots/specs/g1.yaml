@@ -227,6 +227,9 @@ contact_meshes:
 - left_rubber_hand
 - right_rubber_hand
 contact_torsional_friction: 0.03
+collision_excludes:
+- [pelvis, left_hip_roll_link]
+- [pelvis, right_hip_roll_link]
 hands:
   left:
     body: left_wrist_yaw_link
@@ -286,6 +289,11 @@ sources:
     with them the grip on a box is the palms', not the wrists'
   contact_torsional_friction: the rubber palm meets a box face over a patch ~4-5 cm across (friction ~1);
     2/3 x 0.045 m x 1 = 0.03 m
+  collision_excludes: MuJoCo collides meshes by their convex hulls; the pelvis's hull spans the hip
+    pitch motors, and in the deep hip hinge (pelvis pitched ~70 deg) it met a hip roll link's hull
+    with 150-200 N, on one side only (traced, Hanoi DR seed 1017, Place; the pelvis yawed 16 deg
+    and the G1 fell rising).  The two are joined through the hip pitch joint, whose range, not a
+    contact, keeps them apart
   camera: 'mount on the torso link near the head camera; pitched 0.8 rad down (was 0.6) so that with the
     1.2 rad vertical field of view a tower''s floor marker stays in view at the standoff, 0.4-0.5 m away
     (at 0.6 it left the image ~0.5 m out, and the last ~10 cm of a walk ran on drifting odometry:
