@@ -453,3 +453,41 @@ def test_place_tells_the_box_rests_from_the_feet_losing_load():
     assert place._support_took_load(_loaded(1.2, 330.0))  # the floor took the box
     # Without foot force sensors there is no such signal.
     assert not Place()._support_took_load(_obs(1.2))
+
+
+def test_a_success_counts_once_the_controller_says_settled():
+    from dataclasses import replace
+
+    from skills.base import FINISH_SETTLED, FINISH_WAIT, Skill
+    from wbc.directive import Directive
+
+    class Done(Skill):
+        def _start(self, obs, params):
+            pass
+
+        def _step(self, obs):
+            self.succeed(obs)
+            return Directive(stand=True)
+
+    def obs_at(t, settled):
+        obs = _obs(t)
+        return replace(obs, diagnostics=replace(obs.diagnostics, settled=settled))
+
+    skill = Done()
+    skill.start(obs_at(0.0, False), None)
+    t = 0.0
+    for _ in range(100):  # 2 s unsettled: the work is done, the success waits
+        skill.step(obs_at(t, False))
+        t += 0.02
+    assert skill.succeeded and skill.status.status is SkillStatus.RUNNING
+    while skill.status.status is SkillStatus.RUNNING:
+        skill.step(obs_at(t, True))
+        t += 0.02
+    assert 2.0 + FINISH_SETTLED <= t <= 2.0 + FINISH_SETTLED + 0.05
+    # never settled: the success counts after FINISH_WAIT
+    skill.start(obs_at(0.0, False), None)
+    t = 0.0
+    while skill.status.status is SkillStatus.RUNNING:
+        skill.step(obs_at(t, False))
+        t += 0.02
+    assert FINISH_WAIT <= t <= FINISH_WAIT + 0.05

@@ -295,11 +295,17 @@ def test_a_standing_robot_pushed_forward_10_ns_steps_and_stays_up(rig):
     proprio = run(backend, controller, proprio, Directive(), 1.0)
     start = pelvis(backend).copy()
     heading = controller.heading
+    assert controller.diagnostics.settled
     backend.push(10.0 * np.array([np.cos(heading), np.sin(heading), 0.0]), duration=0.1)
-    run(backend, controller, proprio, Directive(), 5.0)
+    settled = []
+    for _ in range(500):
+        proprio = backend.step(controller.step(proprio, Directive()))
+        settled.append(controller.diagnostics.settled)
     assert backend.events == []
     assert np.dot(pelvis(backend)[:2] - start[:2], [np.cos(heading), np.sin(heading)]) > 0.1
     assert controller.gait.phase == "stand" and not controller.gait.recovering
+    # not settled while it steps and recovers, settled again once it stands
+    assert not all(settled) and settled[-1]
 
 
 def test_told_to_stand_while_walking_it_steps_on_until_the_walk_has_ramped_down(rig):
