@@ -267,8 +267,7 @@ class Place(ManipulationSkill):
         if self._support_took_load(obs) or self._seen_resting(obs):
             # Already down (it hung lower than measured): let go here; pressing it into the
             # floor, the robot leaned on it and fell forwards when the hands opened.
-            self._enter("release", obs)
-            self.release_at = (centre, yaw, measured_hand_z(obs))
+            self._start_release(obs, centre, yaw)
         elif self._in_phase(obs) > cfg.lower_time:
             self._enter("descend", obs)
         return self._posture(obs, posture, hands)
@@ -288,9 +287,25 @@ class Place(ManipulationSkill):
         self._sent = sent
         resting = (alpha > 0.1 and lag > cfg.contact_lag) or self._support_took_load(obs)
         if self._in_phase(obs) > cfg.descend_time or resting:
-            self._enter("release", obs)
-            self.release_at = (centre, yaw, measured_hand_z(obs))
+            self._start_release(obs, centre, yaw)
         return self._posture(obs, posture, sent, servo=False)
+
+    def _start_release(self, obs: Observation, centre: np.ndarray, yaw: float) -> None:
+        """Let go where the box rests, and hold the body as it is now.
+
+        The posture ramp may not have arrived when the box comes to rest (on a low
+        stack, lowering put it down while the torso was still pitching into the hinge);
+        ramping on with the hands open, the straight-legged G1 tipped forwards onto the
+        stack (traced, Hanoi seed 1003)."""
+        self._enter("release", obs)
+        self.release_at = (centre, yaw, measured_hand_z(obs))
+        diag = obs.diagnostics
+        # No lower and no further bent over than the body is now.
+        self.posture = dataclasses.replace(
+            self.posture,
+            base_height=max(self.posture.base_height, diag.base_height),
+            base_pitch=min(self.posture.base_pitch, max(diag.torso_pitch, 0.0)),
+        )
 
     def _phase_release(self, obs: Observation) -> Directive:
         cfg = self.config

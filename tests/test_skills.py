@@ -491,3 +491,25 @@ def test_a_success_counts_once_the_controller_says_settled():
         skill.step(obs_at(t, False))
         t += 0.02
     assert FINISH_WAIT <= t <= FINISH_WAIT + 0.05
+
+
+def test_place_lets_go_holding_the_body_where_it_is():
+    from dataclasses import replace
+
+    from skills.reach import Posture
+
+    hands = {"left": np.array([0.4, 0.15, -0.2]), "right": np.array([0.4, -0.15, -0.2])}
+    obs = _obs(3.0, hands=hands)
+    # the ramp into a straight-legged hinge has not arrived: measured 0.7 rad, 0.75 m
+    obs = replace(obs, diagnostics=replace(obs.diagnostics, torso_pitch=0.7, base_height=0.75))
+    place = Place()
+    place.posture = Posture(base_height=0.757, base_pitch=1.6, hand_z=-0.3)
+    place._start_release(obs, np.array([0.45, 0.0, -0.2]), 0.0)
+    assert place.phase == "release"
+    assert place.posture.base_pitch == pytest.approx(0.7)  # no further bent over
+    assert place.posture.base_height == pytest.approx(0.757)  # no lower than asked
+    # arrived (or beyond): the target posture stands
+    place.posture = Posture(base_height=0.60, base_pitch=0.5, hand_z=-0.3)
+    place._start_release(obs, np.array([0.45, 0.0, -0.2]), 0.0)
+    assert place.posture.base_pitch == pytest.approx(0.5)
+    assert place.posture.base_height == pytest.approx(0.75)  # not pushed lower than now

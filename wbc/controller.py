@@ -30,6 +30,7 @@ class Diagnostics:
     # small DCM error: a skill may start the next motion (controllers that cannot tell: True)
     settled: bool = True
     base_height: float = 0.0  # m, estimated
+    torso_pitch: float = 0.0  # rad, measured forward pitch of the torso (as ``base_pitch``)
     base_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # estimated, world
     tracking: dict[str, float] = field(default_factory=dict)  # task -> error norm
     # measured hand points in the directive's base frame (from the joint encoders), m

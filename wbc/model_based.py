@@ -316,7 +316,11 @@ class ModelBasedWBC(WholeBodyController):
 
     def _palm_pitch(self, side: str) -> float:
         """The measured pitch of a hand's long axis below horizontal (as in ``palms``)."""
-        rot = self._heading_rotation().T @ self.robot.data.xmat[self.robot.hand[side]].reshape(3, 3)
+        return self._pitch_of(self.robot.hand[side])
+
+    def _pitch_of(self, body: int) -> float:
+        """The measured pitch of a body's x axis below horizontal, in the heading frame."""
+        rot = self._heading_rotation().T @ self.robot.data.xmat[body].reshape(3, 3)
         return float(np.arcsin(np.clip(-rot[2, 0], -1.0, 1.0)))
 
     # --- the tick -----------------------------------------------------------
@@ -540,6 +544,7 @@ class ModelBasedWBC(WholeBodyController):
             and float(np.linalg.norm(dcm_error)) < cfg.settled_dcm_error,
             com_error=float(np.linalg.norm(com[:2] - gait.dcm_ref)),
             base_height=float(base_z),
+            torso_pitch=self._pitch_of(robot.torso),
             base_velocity=state.vel.copy(),
             hands={side: self._hand_in_base(side) for side in ("left", "right")},
             palm_pitch={side: self._palm_pitch(side) for side in ("left", "right")},
