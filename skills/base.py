@@ -111,14 +111,13 @@ class Settledness:
 
     def held(self, obs: Observation) -> float:
         """Seconds the robot has been settled up to now (0 when it is not)."""
-        if not obs.diagnostics.settled or obs.time - self._last > 1.5 * SKILL_DT:
-            self._since = None
+        gap = obs.time - self._last > 1.5 * SKILL_DT
         self._last = obs.time
         if not obs.diagnostics.settled:
-            return 0.0
-        if self._since is None:
+            self._since = None
+        elif gap or self._since is None:
             self._since = obs.time
-        return obs.time - self._since
+        return 0.0 if self._since is None else obs.time - self._since
 
 
 class Skill(abc.ABC):

@@ -535,13 +535,13 @@ class ModelBasedWBC(WholeBodyController):
             self.torque_limits,
             regularization=cfg.qdd_regularization,
         )
+        dcm_norm = float(np.linalg.norm(dcm_error))
+        standing = self.gait.phase == "stand" and not self.gait.recovering
         diag = Diagnostics(
             time=proprio.time,
             support=self._support_name(gait),
-            dcm_error=float(np.linalg.norm(dcm_error)),
-            settled=self.gait.phase == "stand"
-            and not self.gait.recovering
-            and float(np.linalg.norm(dcm_error)) < cfg.settled_dcm_error,
+            dcm_error=dcm_norm,
+            settled=standing and dcm_norm < cfg.settled_dcm_error,
             com_error=float(np.linalg.norm(com[:2] - gait.dcm_ref)),
             base_height=float(base_z),
             torso_pitch=self._pitch_of(robot.torso),
