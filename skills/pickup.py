@@ -38,6 +38,11 @@ from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive
 
 
+def smoothstep(x: float) -> float:
+    """0 to 1 with zero slope at both ends."""
+    return x * x * (3.0 - 2.0 * x)
+
+
 @dataclass(frozen=True)
 class PickupConfig:
     """Timings (s), tolerances (m, rad) of Pickup; defaults for the G1."""
@@ -280,7 +285,7 @@ class Pickup(ManipulationSkill):
         # Stand up with the box where it is (first half), then draw it in (second half):
         # drawn in while still low, it swings out of the palms.
         t = self._in_phase(obs) / cfg.lift_time
-        rise = min(1.0, t / 0.45)
+        rise = smoothstep(min(1.0, t / 0.45))
         draw = min(1.0, max(0.0, (t - 0.5) / 0.4))
         start = self.posture
         carry = hold_hands(grasp.width, self.grip)
@@ -289,8 +294,13 @@ class Pickup(ManipulationSkill):
         hands = {}
         for side in carry:
             (x0, y0, z0), (x1, y1, z1) = grip_now[side], carry[side]
-            # The hands keep their height in the world while the pelvis rises under them.
-            z = max(z0 - rise * (self.body.nominal_height - start.base_height), z1)
+            if z0 > z1:
+                # Above the carry height: the hands keep their height in the world while
+                # the pelvis rises under them.
+                z = max(z0 - rise * (self.body.nominal_height - start.base_height), z1)
+            else:
+                # Below it (a floor box): the box comes up with the body, not ahead of it.
+                z = z0 + rise * (z1 - z0)
             hands[side] = (x0 + draw * (x1 - x0), y0 + draw * (y1 - y0), z)
         height = start.base_height + rise * (self.body.nominal_height - start.base_height)
         return Directive(

@@ -202,7 +202,11 @@ class Place(ManipulationSkill):
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
         distance = standoff_distance(depth, self.body, floor=floor, placing=True)
         too_close = centre[0] < distance - cfg.forward_slack
-        too_far = centre[0] > self.posture.reach_from_standing() - cfg.reach_margin
+        # After an approach, whatever the hands reach will do: it stops within its tolerance
+        # of the standoff, which on the floor is that margin short of the reach (measured,
+        # pickup-floor bench: 3 of 20 places gave up 0.5-1.8 cm beyond the margin).
+        margin = 0.0 if self.approach is not None else cfg.reach_margin
+        too_far = centre[0] > self.posture.reach_from_standing() - margin
         if abs(centre[1]) > cfg.lateral_slack or too_close or too_far:
             if self.approach is not None:
                 self.fail("target still out of the hands' range after an approach")

@@ -152,9 +152,14 @@ class HandServo:
     and so is forward (a hand short of its target would push the box away).
     """
 
-    def __init__(self, gain: float = 1.5, limit: float = 0.08):
+    def __init__(self, gain: float = 1.5, limit: float = 0.08, band: float = 0.03):
         self.gain = gain  # 1/s
         self.limit = limit  # m
+        # m of error integrated at most: a target that jumps (a phase change) is the
+        # controller's to reach at its hand rate, not the servo's to wind up on (traced,
+        # skill bench pickup-floor seed 3: a 0.55 m jump wound it up 8 cm in 0.1 s and the
+        # 3 kg box shot up and pulled the G1 over backwards)
+        self.band = band
         self.offset = {"left": np.zeros(3), "right": np.zeros(3)}
         self.time: float | None = None
 
@@ -167,6 +172,7 @@ class HandServo:
             if measured is not None:
                 error = np.asarray(target) - np.asarray(measured)
                 error[:2] = 0.0  # forward: a hand short of its target would push the box
+                error = np.clip(error, -self.band, self.band)
                 self.offset[side] = np.clip(
                     self.offset[side] + self.gain * error * dt, -self.limit, self.limit
                 )

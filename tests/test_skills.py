@@ -13,7 +13,7 @@ from skills.goto import GoTo, GoToConfig, GoToParams
 from skills.grip import GripConfig, LossDetector
 from skills.pickup import Pickup, PickupConfig, PickupParams
 from skills.place import Place, PlaceParams
-from skills.reach import ReachError, box_grasp, hand_targets, posture_for
+from skills.reach import BoxGrasp, HandServo, ReachError, box_grasp, hand_targets, posture_for
 from skills.routing import escape, free_travel, plan_route, route_clearance, segment_distance
 from skills.standoff import (
     FLOOR_ARRIVAL_MARGIN,
@@ -513,3 +513,41 @@ def test_place_lets_go_holding_the_body_where_it_is():
     place._start_release(obs, np.array([0.45, 0.0, -0.2]), 0.0)
     assert place.posture.base_pitch == pytest.approx(0.5)
     assert place.posture.base_height == pytest.approx(0.75)  # not pushed lower than now
+
+
+def test_hand_servo_integrates_a_jumping_target_no_faster_than_its_band():
+    servo = HandServo(gain=1.5, limit=0.08, band=0.03)
+    measured = {"left": np.array([0.5, 0.15, -0.30])}
+    for k in range(6):  # 0.1 s of a target 0.5 m above the hand
+        servo.command(_obs(t=0.02 * k, hands=measured), {"left": (0.5, 0.15, 0.20)})
+    assert 0.0 < servo.offset["left"][2] <= 1.5 * 0.03 * 0.1 + 1e-9
+
+
+def test_pickup_lift_brings_a_floor_box_up_with_the_body_not_ahead_of_it():
+    pickup = Pickup()
+    pickup.posture = posture_for(0.20, G1_BODY, 0.30)
+    assert pickup.posture.hinged
+    pickup.grasp = BoxGrasp(np.array([0.5, 0.0, 0.20]), 0.0, 0.30, 0.30, 0.30)
+    start = _obs(t=10.0)
+    pickup._enter("lift", start)
+    grip_z = pickup.posture.hand_z + pickup._raise_height
+    heights = []
+    for t in (10.1, 10.0 + 0.45 * pickup.config.lift_time):
+        hands = pickup._phase_lift(_obs(t=t)).hands
+        heights.append(hands["left"][2] - pickup.servo.offset["left"][2])
+    assert heights[0] < grip_z + 0.02  # 0.1 s in: still about where the hands took it
+    assert heights[1] == pytest.approx(pickup.grip.carry_height)  # up with the body
+
+
+def test_place_after_an_approach_takes_a_target_the_hands_just_reach():
+    held = BoxObservation("b1", np.array([0.4, 0.0, 0.90]), 0.0, np.full(3, 0.30))
+    place = Place()
+    place.start(_obs(boxes={"b1": held}), PlaceParams("b1", (0.44, 0.0, 0.0)))
+    place.step(_obs(boxes={"b1": held}))
+    reach = place.posture.reach_from_standing()
+    assert reach - place.config.reach_margin < 0.44 <= reach
+    assert place.phase == "approach"  # first time: step in to the standoff
+    place._enter("plan", _obs(boxes={"b1": held}))  # as an approach that arrived does
+    place.step(_obs(boxes={"b1": held}))
+    assert place.status.status is SkillStatus.RUNNING, place.status.reason
+    assert place.phase == "lower"

@@ -31,6 +31,21 @@ def pelvis(backend):
     return backend.data.xpos[backend.index.base_body]
 
 
+def hinge_down(backend, controller, proprio):
+    """Hinge at the hips to bring the hands to a floor box, ramped over 4 s like a skill
+    would; the torso pitch beyond the waist's share is the pelvis's (~1.2 rad), which must
+    not count as a fall.  Returns the last proprioception and the final directive."""
+    hands = {"left": (0.55, 0.17, -0.36), "right": (0.55, -0.17, -0.36)}
+    for i in range(200):
+        a = min(1.0, i / 150)
+        ramp = {
+            s: (0.25 + a * (x - 0.25), y, 0.1 + a * (z - 0.1)) for s, (x, y, z) in hands.items()
+        }
+        d = Directive(base_height=0.757 + a * (0.53 - 0.757), base_pitch=1.6 * a, hands=ramp)
+        proprio = run(backend, controller, proprio, d, 0.02)
+    return proprio, d
+
+
 def test_standing_holds_nominal_height_when_height_is_masked_off(rig):
     backend, controller, proprio = rig
     start = pelvis(backend).copy()
@@ -52,16 +67,7 @@ def test_squat_follows_the_base_height_directive(rig):
 
 def test_hip_hinge_brings_the_hands_to_a_floor_box_and_back_up(rig):
     backend, controller, proprio = rig
-    hands = {"left": (0.55, 0.17, -0.36), "right": (0.55, -0.17, -0.36)}
-    # Ramped over 4 s like a skill would; the torso pitch beyond the waist's share is the
-    # pelvis's (a hinge, ~1.2 rad), which must not count as a fall.
-    for i in range(200):
-        a = min(1.0, i / 150)
-        ramp = {
-            s: (0.25 + a * (x - 0.25), y, 0.1 + a * (z - 0.1)) for s, (x, y, z) in hands.items()
-        }
-        d = Directive(base_height=0.757 + a * (0.53 - 0.757), base_pitch=1.6 * a, hands=ramp)
-        proprio = run(backend, controller, proprio, d, 0.02)
+    proprio, d = hinge_down(backend, controller, proprio)
     proprio = run(backend, controller, proprio, d, 2.0)
     assert backend.events == []
     low = [controller._hand_in_base(s)[2] + pelvis(backend)[2] for s in ("left", "right")]
@@ -69,6 +75,25 @@ def test_hip_hinge_brings_the_hands_to_a_floor_box_and_back_up(rig):
     run(backend, controller, proprio, Directive(), 4.0)
     assert backend.events == []
     assert pelvis(backend)[2] > 0.74
+
+
+def test_a_load_that_holds_a_joint_on_its_stop_locks_it_there_and_the_robot_rises(rig):
+    # 25 N down on each hand in the hip hinge: the waist pitch cannot hold the torso and
+    # rests on its stop.  Planned as a free joint the G1 fell rising (measured with
+    # stop_lock off); planned as locked there, it stands up and the lock lets go.
+    backend, controller, proprio = rig
+    proprio, d = hinge_down(backend, controller, proprio)
+    proprio = run(backend, controller, proprio, d, 1.0)
+    assert controller.stop_locks == {}
+    for frame in backend.robot.hands.values():
+        backend.pull(frame.body, np.array([0.0, 0.0, -25.0]), 12.0)
+    proprio = run(backend, controller, proprio, d, 3.0)
+    assert len(controller.stop_locks) == 1
+    up = {"left": (0.35, 0.17, 0.1), "right": (0.35, -0.17, 0.1)}
+    run(backend, controller, proprio, Directive(hands=up), 5.0)
+    assert backend.events == []
+    assert pelvis(backend)[2] > 0.72
+    assert controller.stop_locks == {}
 
 
 def test_hand_positions_are_obeyed_and_arms_return_when_masked(rig):

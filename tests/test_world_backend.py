@@ -286,3 +286,14 @@ def test_every_tower_is_an_obstacle_even_with_its_stack_unseen_or_carried():
     # nothing perceived on l2 (its boxes hidden, or it is empty): still a disc
     assert obstacles["l2"].radius == pytest.approx(UNSEEN_STACK_RADIUS)
     assert (obstacles["l2"].x, obstacles["l2"].y) == (1.5, 0.0)
+
+
+def test_a_pull_on_a_named_body_is_applied_and_an_unknown_body_refused():
+    backend = MujocoBackend(sample_instance(1))
+    backend.reset()
+    backend.pull("b1", np.array([0.0, 0.0, 200.0]), duration=0.5)  # lifts the top box
+    start = backend.data.xpos[backend.index.box_bodies["b1"]][2]
+    run(backend, 0.3)
+    assert backend.data.xpos[backend.index.box_bodies["b1"]][2] > start + 0.05
+    with pytest.raises(BadInputError, match="no body named 'nowhere'"):
+        backend.pull("nowhere", np.zeros(3), duration=1.0)

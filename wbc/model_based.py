@@ -102,6 +102,15 @@ class WBCConfig:
     # bend the G1 far enough to reach a box on the floor
     waist_pitch_share: float = 0.45
     load_filter: float = 1.0  # s, low-pass time constant of the load estimate
+    # A joint its actuator cannot pull off a stop (held at its torque limit against the stop
+    # for stop_lock_saturation of it) is planned as locked there until the model says the
+    # actuator could hold it again (stop_lock_release of its limit, with the load it showed)
+    stop_lock: bool = True
+    stop_lock_margin: float = 0.01  # rad from the range's end that counts as on the stop
+    stop_lock_saturation: float = 0.98
+    stop_lock_release: float = 0.85
+    stop_lock_weight: float = 200.0
+    stop_lock_delay: float = 0.1  # s on the stop at the limit before it counts as held there
     max_hand_load: float = 4.0  # kg per hand
 
 
@@ -194,6 +203,9 @@ class ModelBasedWBC(WholeBodyController):
             for side in SIDES
         }
         self._leg_indices = [i for i, j in enumerate(robot_spec.joints) if j.group == "legs"]
+        # Joints whose stops may carry a load (see _update_stop_locks): the body's, not the
+        # arms' (their servos track the hand IK, which keeps them inside their ranges).
+        self._lockable = np.array([j.group != "arms" for j in robot_spec.joints])
         arm_dofs = self.robot.dof_adr[
             [i for i, j in enumerate(robot_spec.joints) if j.group == "arms"]
         ]
@@ -248,6 +260,9 @@ class ModelBasedWBC(WholeBodyController):
         self._dcm_outside = np.zeros(2)
         self._last_qdd: np.ndarray | None = None
         self.hand_load = {side: 0.0 for side in SIDES}  # kg, estimated, at each hand point
+        self.stop_locks: dict[int, float] = {}  # joint index -> load beyond the model (N·m)
+        self._last_tau: np.ndarray | None = None
+        self._pressed_since: dict[int, float] = {}  # joint -> when it began to strain at a stop
         self._jacobians: dict[str, np.ndarray] = {}
         self.heading = float(np.mean([p.yaw for p in feet.values()]))
         self._last = JointTargets(proprio.q.copy())
@@ -351,6 +366,8 @@ class ModelBasedWBC(WholeBodyController):
         if gait.liftoff:
             self.estimator.lift(gait.liftoff)
         state = self.estimator.update(proprio, gait.stance)
+        if cfg.stop_lock:
+            self._update_stop_locks(proprio)
         q, qd = proprio.q, proprio.qd
         lead = cfg.latency_compensation
         if lead > 0 and self._last_qdd is not None:
@@ -526,13 +543,24 @@ class ModelBasedWBC(WholeBodyController):
             )
         )
 
+        torque_limits = self.torque_limits
+        if self.stop_locks:
+            # Locked joints stay where their stops hold them; the stop, not the actuator,
+            # takes what the model does not know of, so their torque limits are not binding.
+            locked = np.array(sorted(self.stop_locks))
+            J_lock = np.zeros((len(locked), nv))
+            J_lock[np.arange(len(locked)), self.actuated[locked]] = 1.0
+            lock_acc = -cfg.posture_kd * proprio.qd[locked]
+            tasks.append(tsid.Task("stop_lock", J_lock, lock_acc, cfg.stop_lock_weight))
+            torque_limits = torque_limits.copy()
+            torque_limits[locked] *= 10.0
         solution = tsid.solve(
             M,
             bias,
             self.actuated,
             tasks,
             contacts,
-            self.torque_limits,
+            torque_limits,
             regularization=cfg.qdd_regularization,
         )
         dcm_norm = float(np.linalg.norm(dcm_error))
@@ -563,6 +591,7 @@ class ModelBasedWBC(WholeBodyController):
         }
         self._diag = diag
         self._last_qdd = solution.qdd
+        self._last_tau = solution.tau
         qdd = solution.qdd[self.actuated]
         half = dt / 2
         targets = JointTargets(
@@ -583,6 +612,11 @@ class ModelBasedWBC(WholeBodyController):
             targets.qd[arm] = 0.0
         for arm, tau in hand_force.values():
             targets.tau_ff[arm] += tau
+        for j in self.stop_locks:
+            # Held on the stop: the servo presses it there rather than chasing the plan.
+            low, high = self.robot.joint_range[j]
+            targets.q[j] = high if proprio.q[j] > 0.5 * (low + high) else low
+            targets.qd[j] = 0.0
         if swing_ik is not None and cfg.swing_position_control:
             # The swing leg is light and fast: its servos track the foot trajectory
             # kinematically at the physics rate, the QP torques only feed forward.
@@ -687,6 +721,50 @@ class ModelBasedWBC(WholeBodyController):
         turn = orientation_error(heading_rot @ ref, actual)
         w = cfg.palm_weight
         return np.vstack([J6[:3], w * J6[3:]]), np.concatenate([error, w * turn])
+
+    def _update_stop_locks(self, proprio: Proprioception) -> None:
+        """Lock joints an unmodelled load holds on a stop; release them once they could hold.
+
+        A joint resting on the end of its range with its actuator at the torque limit,
+        pulling away, is carried by the stop: planned as free, the QP would move the body
+        with a joint that cannot move (traced: a 3 kg box in the G1's hip hinge held the
+        waist pitch on its stop at 50 N·m, and the plan that counted on it tipped the robot
+        over backwards as it rose).
+        """
+        cfg, last = self.config, self._last
+        if last is None or last.tau_ff is None or self._last_tau is None:
+            return
+        # What the model needs to hold each joint still (gravity, last tick's state).
+        static = self.robot.bias[self.actuated]
+        q, qd = proprio.q, proprio.qd
+        qd_target = np.zeros_like(qd) if last.qd is None else last.qd
+        limits = self.torque_limits
+        applied = np.clip(
+            self.kp * (last.q - q) + self.kd * (qd_target - qd) + last.tau_ff, -limits, limits
+        )
+        low, high = self.robot.joint_range[:, 0], self.robot.joint_range[:, 1]
+        at_high = q >= high - cfg.stop_lock_margin
+        at_low = q <= low + cfg.stop_lock_margin
+        for j in list(self.stop_locks):
+            on_stop = at_high[j] or at_low[j]
+            holdable = abs(static[j] + self.stop_locks[j]) < cfg.stop_lock_release * limits[j]
+            if not on_stop or holdable:
+                del self.stop_locks[j]
+        pulling = cfg.stop_lock_saturation * limits
+        held = self._lockable & (
+            (at_high & (applied <= -pulling)) | (at_low & (applied >= pulling))
+        )
+        for j in list(self._pressed_since):
+            if not held[j]:
+                del self._pressed_since[j]
+        for j in np.flatnonzero(held):
+            j = int(j)
+            since = self._pressed_since.setdefault(j, proprio.time)
+            # Straining briefly is the actuator moving it off; staying is a load it cannot lift.
+            if j not in self.stop_locks and proprio.time - since >= cfg.stop_lock_delay:
+                # At least this much load beyond the model's: the actuator's whole torque
+                # did not take the joint off its stop.
+                self.stop_locks[j] = float(applied[j] - static[j])
 
     def _estimate_load(self, proprio: Proprioception) -> None:
         """What each hand carries (kg), from the torque its arm's servos exert beyond the model's.

@@ -8,9 +8,9 @@ number of physics steps; joint targets reach the servos after the
 communication delay (0 nominal, 2-4 ms with randomization), and the PD law
 is evaluated at every physics step, as a motor driver does.
 
-Disturbances (:meth:`MujocoBackend.push`, :meth:`MujocoBackend.nudge_box`)
-apply documented external impulses for tests and benchmarks; skills and the
-executor never call them.
+Disturbances (:meth:`MujocoBackend.push`, :meth:`MujocoBackend.nudge_box`,
+:meth:`MujocoBackend.pull`) apply documented external forces for tests and
+benchmarks; skills and the executor never call them.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from hanoi_tamp.backends.monitors import GroundTruthMonitor, MonitorEvent
+from hanoi_tamp.errors import BadInputError
 from hanoi_tamp.robots import RobotSpec, load_robot
 from hanoi_tamp.world.instance import HanoiInstance
 from hanoi_tamp.world.perception import (
@@ -291,6 +292,15 @@ class MujocoBackend:
     def push(self, impulse: np.ndarray, duration: float = 0.1) -> None:
         """Push the pelvis with ``impulse`` (N·s, world frame) spread over ``duration`` seconds."""
         self._schedule(self.index.base_body, np.asarray(impulse, float), duration)
+
+    def pull(self, body: str, force: np.ndarray, duration: float) -> None:
+        """Pull the named body with a constant ``force`` (N, world frame) for ``duration`` s:
+        a load the controller is not told of (a weight hung on a hand)."""
+        index = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, body)
+        if index < 0:
+            raise BadInputError(f"no body named {body!r} in the scene")
+        force = np.asarray(force, float)
+        self._schedule(index, force * duration, duration)
 
     def nudge_box(self, box: str, impulse: np.ndarray, duration: float = 0.05) -> None:
         """Push a box with ``impulse`` (N·s, world frame) over ``duration`` seconds."""
