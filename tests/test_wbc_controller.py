@@ -96,6 +96,22 @@ def test_a_load_that_holds_a_joint_on_its_stop_locks_it_there_and_the_robot_rise
     assert controller.stop_locks == {}
 
 
+def test_the_qp_keeps_each_torque_between_its_own_lower_and_upper_bound():
+    # One free body (dof 0) and one joint (dof 1) that gravity loads with 10 N·m.
+    M, bias = np.eye(2), np.array([0.0, 10.0])
+    hold = [tsid.Task("hold", np.array([[0.0, 1.0]]), np.array([0.0]), 1.0)]
+    weak = tsid.solve(M, bias, np.array([1]), hold, [], np.array([5.0]))
+    assert weak.tau[0] == pytest.approx(5.0) and weak.qdd[1] == pytest.approx(-5.0)
+    one_sided = tsid.solve(
+        M, bias, np.array([1]), hold, [], np.array([20.0]), torque_lower=np.array([-5.0])
+    )
+    assert one_sided.tau[0] == pytest.approx(10.0) and one_sided.qdd[1] == pytest.approx(0.0)
+    pushed = tsid.solve(
+        M, -bias, np.array([1]), hold, [], np.array([20.0]), torque_lower=np.array([-5.0])
+    )
+    assert pushed.tau[0] == pytest.approx(-5.0) and pushed.qdd[1] == pytest.approx(5.0)
+
+
 def test_hand_positions_are_obeyed_and_arms_return_when_masked(rig):
     backend, controller, proprio = rig
     target = (0.30, 0.15, 0.05)

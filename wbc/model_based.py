@@ -543,25 +543,29 @@ class ModelBasedWBC(WholeBodyController):
             )
         )
 
-        torque_limits = self.torque_limits
+        upper, lower = self.torque_limits, -self.torque_limits
         if self.stop_locks:
-            # Locked joints stay where their stops hold them; the stop, not the actuator,
-            # takes what the model does not know of, so their torque limits are not binding.
+            # Locked joints stay where their stops hold them; the stop takes what the model
+            # does not know of, so the torque away from the stop is not bounded in the plan.
             locked = np.array(sorted(self.stop_locks))
             J_lock = np.zeros((len(locked), nv))
             J_lock[np.arange(len(locked)), self.actuated[locked]] = 1.0
             lock_acc = -cfg.posture_kd * proprio.qd[locked]
             tasks.append(tsid.Task("stop_lock", J_lock, lock_acc, cfg.stop_lock_weight))
-            torque_limits = torque_limits.copy()
-            torque_limits[locked] *= 10.0
+            upper, lower = upper.copy(), lower.copy()
+            low, high = self.robot.joint_range[locked].T
+            on_high = proprio.q[locked] > 0.5 * (low + high)
+            lower[locked[on_high]] *= 10.0  # the upper stop pushes the joint down
+            upper[locked[~on_high]] *= 10.0  # the lower stop pushes it up
         solution = tsid.solve(
             M,
             bias,
             self.actuated,
             tasks,
             contacts,
-            torque_limits,
+            upper,
             regularization=cfg.qdd_regularization,
+            torque_lower=lower,
         )
         dcm_norm = float(np.linalg.norm(dcm_error))
         standing = self.gait.phase == "stand" and not self.gait.recovering

@@ -59,8 +59,12 @@ def solve(
     torque_limits: np.ndarray,
     regularization: float = 1e-4,
     contact_damping: float = CONTACT_DAMPING,
+    torque_lower: np.ndarray | None = None,
 ) -> Solution | None:
-    """Solve the TSID QP; None when the solver finds no solution."""
+    """Solve the TSID QP; None when the solver finds no solution.
+
+    Joint torques stay within ``[torque_lower, torque_limits]`` (``torque_lower``
+    defaults to ``-torque_limits``)."""
     started = time.perf_counter()
     nv = M.shape[0]
     corners = [jac for c in contacts for jac in c.corner_jacobians]
@@ -111,7 +115,8 @@ def solve(
     # Torque limits: tau = M_a qdd + h_a - Jc_a^T f.
     tau_map = np.hstack([M[actuated], -Jc[:, actuated].T])
     G_rows += [tau_map, -tau_map]
-    h_rows += [torque_limits - bias[actuated], torque_limits + bias[actuated]]
+    lower = -torque_limits if torque_lower is None else torque_lower
+    h_rows += [torque_limits - bias[actuated], bias[actuated] - lower]
     G = np.vstack(G_rows)
     h = np.concatenate(h_rows)
 
