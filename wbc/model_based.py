@@ -102,6 +102,7 @@ class WBCConfig:
     # bend the G1 far enough to reach a box on the floor
     waist_pitch_share: float = 0.45
     load_filter: float = 1.0  # s, low-pass time constant of the load estimate
+    max_hand_load: float = 4.0  # kg per hand
     # A joint its actuator cannot pull off a stop (held at its torque limit against the stop
     # for stop_lock_saturation of it) is planned as locked there until the model says the
     # actuator could hold it again (stop_lock_release of its limit, with the load it showed)
@@ -111,7 +112,15 @@ class WBCConfig:
     stop_lock_release: float = 0.85
     stop_lock_weight: float = 200.0
     stop_lock_delay: float = 0.1  # s on the stop at the limit before it counts as held there
-    max_hand_load: float = 4.0  # kg per hand
+
+
+@dataclass(frozen=True)
+class StopLock:
+    """A joint held on the end of its range by a load its actuator cannot lift."""
+
+    stop: float  # rad, the end of the range it rests on
+    upper: bool  # the upper end (the stop pushes the joint down)
+    load: float  # N·m beyond the model's static torque it showed when it locked
 
 
 def orientation_error(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
@@ -260,8 +269,7 @@ class ModelBasedWBC(WholeBodyController):
         self._dcm_outside = np.zeros(2)
         self._last_qdd: np.ndarray | None = None
         self.hand_load = {side: 0.0 for side in SIDES}  # kg, estimated, at each hand point
-        self.stop_locks: dict[int, float] = {}  # joint index -> load beyond the model (N·m)
-        self._last_tau: np.ndarray | None = None
+        self.stop_locks: dict[int, StopLock] = {}  # by joint index
         self._pressed_since: dict[int, float] = {}  # joint -> when it began to strain at a stop
         self._jacobians: dict[str, np.ndarray] = {}
         self.heading = float(np.mean([p.yaw for p in feet.values()]))
@@ -553,10 +561,11 @@ class ModelBasedWBC(WholeBodyController):
             lock_acc = -cfg.posture_kd * proprio.qd[locked]
             tasks.append(tsid.Task("stop_lock", J_lock, lock_acc, cfg.stop_lock_weight))
             upper, lower = upper.copy(), lower.copy()
-            low, high = self.robot.joint_range[locked].T
-            on_high = proprio.q[locked] > 0.5 * (low + high)
-            lower[locked[on_high]] *= 10.0  # the upper stop pushes the joint down
-            upper[locked[~on_high]] *= 10.0  # the lower stop pushes it up
+            for j, lock in self.stop_locks.items():
+                if lock.upper:
+                    lower[j] *= 10.0  # the upper stop pushes the joint down
+                else:
+                    upper[j] *= 10.0  # the lower stop pushes it up
         solution = tsid.solve(
             M,
             bias,
@@ -595,7 +604,6 @@ class ModelBasedWBC(WholeBodyController):
         }
         self._diag = diag
         self._last_qdd = solution.qdd
-        self._last_tau = solution.tau
         qdd = solution.qdd[self.actuated]
         half = dt / 2
         targets = JointTargets(
@@ -616,10 +624,9 @@ class ModelBasedWBC(WholeBodyController):
             targets.qd[arm] = 0.0
         for arm, tau in hand_force.values():
             targets.tau_ff[arm] += tau
-        for j in self.stop_locks:
+        for j, lock in self.stop_locks.items():
             # Held on the stop: the servo presses it there rather than chasing the plan.
-            low, high = self.robot.joint_range[j]
-            targets.q[j] = high if proprio.q[j] > 0.5 * (low + high) else low
+            targets.q[j] = lock.stop
             targets.qd[j] = 0.0
         if swing_ik is not None and cfg.swing_position_control:
             # The swing leg is light and fast: its servos track the foot trajectory
@@ -735,23 +742,19 @@ class ModelBasedWBC(WholeBodyController):
         waist pitch on its stop at 50 N·m, and the plan that counted on it tipped the robot
         over backwards as it rose).
         """
-        cfg, last = self.config, self._last
-        if last is None or last.tau_ff is None or self._last_tau is None:
+        cfg = self.config
+        applied = self._applied_torque(proprio)
+        if applied is None:
             return
         # What the model needs to hold each joint still (gravity, last tick's state).
         static = self.robot.bias[self.actuated]
-        q, qd = proprio.q, proprio.qd
-        qd_target = np.zeros_like(qd) if last.qd is None else last.qd
-        limits = self.torque_limits
-        applied = np.clip(
-            self.kp * (last.q - q) + self.kd * (qd_target - qd) + last.tau_ff, -limits, limits
-        )
+        q, limits = proprio.q, self.torque_limits
         low, high = self.robot.joint_range[:, 0], self.robot.joint_range[:, 1]
         at_high = q >= high - cfg.stop_lock_margin
         at_low = q <= low + cfg.stop_lock_margin
-        for j in list(self.stop_locks):
-            on_stop = at_high[j] or at_low[j]
-            holdable = abs(static[j] + self.stop_locks[j]) < cfg.stop_lock_release * limits[j]
+        for j, lock in list(self.stop_locks.items()):
+            on_stop = at_high[j] if lock.upper else at_low[j]
+            holdable = abs(static[j] + lock.load) < cfg.stop_lock_release * limits[j]
             if not on_stop or holdable:
                 del self.stop_locks[j]
         pulling = cfg.stop_lock_saturation * limits
@@ -768,7 +771,18 @@ class ModelBasedWBC(WholeBodyController):
             if j not in self.stop_locks and proprio.time - since >= cfg.stop_lock_delay:
                 # At least this much load beyond the model's: the actuator's whole torque
                 # did not take the joint off its stop.
-                self.stop_locks[j] = float(applied[j] - static[j])
+                upper = bool(at_high[j])
+                stop = float(high[j] if upper else low[j])
+                self.stop_locks[j] = StopLock(stop, upper, float(applied[j] - static[j]))
+
+    def _applied_torque(self, proprio: Proprioception) -> np.ndarray | None:
+        """The torque each servo exerted on the last targets (None before the first)."""
+        last = self._last
+        if last is None or last.tau_ff is None:
+            return None
+        qd_target = np.zeros_like(proprio.qd) if last.qd is None else last.qd
+        torque = self.kp * (last.q - proprio.q) + self.kd * (qd_target - proprio.qd) + last.tau_ff
+        return np.clip(torque, -self.torque_limits, self.torque_limits)
 
     def _estimate_load(self, proprio: Proprioception) -> None:
         """What each hand carries (kg), from the torque its arm's servos exert beyond the model's.
@@ -778,20 +792,15 @@ class ModelBasedWBC(WholeBodyController):
         wrench at the hand point that explains the difference (least squares over the arm's
         joints) has the carried weight in its vertical force.
         """
-        cfg, robot, last = self.config, self.robot, self._last
-        if last is None or last.tau_ff is None or self._last_qdd is None:
+        cfg, robot = self.config, self.robot
+        torque = self._applied_torque(proprio)
+        if torque is None or self._last_qdd is None:
             return
-        qd_target = np.zeros_like(proprio.qd) if last.qd is None else last.qd
         alpha = min(1.0, self.control_dt / cfg.load_filter)
         for side in SIDES:
             arm = np.array(self._arm_side_indices[side])
             dofs = self.actuated[arm]
-            applied = (
-                self.kp[arm] * (last.q[arm] - proprio.q[arm])
-                + self.kd[arm] * (qd_target[arm] - proprio.qd[arm])
-                + last.tau_ff[arm]
-            )
-            applied = np.clip(applied, -self.torque_limits[arm], self.torque_limits[arm])
+            applied = torque[arm]
             needed = (
                 robot.M[dofs] @ self._last_qdd
                 + robot.data.qfrc_bias[dofs]
