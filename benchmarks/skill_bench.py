@@ -38,6 +38,10 @@ same in both settings too.
 5. ``carry-middle``.  Scenario 4 with the top box left out, so ``b2`` stands on
    ``b3``: the pickup of a stack's middle box and its carry, the second move of
    every Hanoi episode (the squat is deepest there, with a box under the knees).
+6. ``carry-floor``.  Scenario 2's box and start (a Humanoid Hanoi box on the
+   floor), picked up, held 1 s, then carried with GoToWithBox to the standoff
+   of another (empty) tower: how every Hanoi episode carries its largest box,
+   and where the benchmark's lost boxes came from.
 
 Success is reported twice: by the skill's own status, and by ground truth
 (:func:`pickup_truth`, :func:`place_truth`, :func:`arrival_truth`); a trial
@@ -89,7 +93,14 @@ from rich.table import Table
 from benchmarks import trials
 from benchmarks.trials import rate
 
-SCENARIOS = ("pickup-place", "pickup-floor", "goto", "goto-with-box", "carry-middle")
+SCENARIOS = (
+    "pickup-place",
+    "pickup-floor",
+    "goto",
+    "goto-with-box",
+    "carry-middle",
+    "carry-floor",
+)
 PICK_SCENARIOS = ("pickup-place", "pickup-floor")  # a Pickup then a Place back
 BENCH_VERSION = 1  # bump when a change makes old trial records incomparable
 
@@ -118,6 +129,7 @@ _STREAM = {
     "goto-with-box": 303,
     "pickup-floor": 404,
     "carry-middle": 505,
+    "carry-floor": 606,
 }
 
 
@@ -477,24 +489,32 @@ def run_arrival(ep: Episode, skill, params, target, held: str | None = None) -> 
     return run
 
 
-def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
+def single_box_instance(trial: Trial, settings: Settings, draw: PickupDraw):
+    """One box drawn as ``draw`` on the start tower (on its platform), the robot at the
+    tower's standoff turned by the draw's yaw offset."""
     from hanoi_tamp.world.instance import HanoiInstance
-    from skills.place import Place, PlaceParams
 
-    floor_only = trial.scenario == "pickup-floor"
-    draw = (draw_floor_pickup if floor_only else draw_pickup)(trial_rng(trial))
     sampled = base_instance(trial, settings, n_boxes=1)
     box = sampled.boxes[0].model_copy(
         update={"size": draw.size, "mass": draw.mass, "friction": draw.friction}
     )
     tower = sampled.tower(sampled.start_tower)
     start = turned_standoff(tower, draw.size, draw.yaw_offset, floor=draw.support == 0.0)
-    instance = HanoiInstance.model_validate(
+    return HanoiInstance.model_validate(
         sampled.model_dump()
         | {"boxes": [box.model_dump()], "start_platform": draw.support, "robot_start": start}
     )
+
+
+def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
+    from skills.place import Place, PlaceParams
+
+    floor_only = trial.scenario == "pickup-floor"
+    draw = (draw_floor_pickup if floor_only else draw_pickup)(trial_rng(trial))
+    instance = single_box_instance(trial, settings, draw)
+    tower = instance.tower(instance.start_tower)
     ep = Episode(instance)
-    name = box.name
+    name = instance.boxes[0].name
     record: dict = {
         "draw": asdict(draw),
         "support": draw.support,
@@ -572,21 +592,47 @@ def carry_instance(trial: Trial, settings: Settings):
 
 def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
     """Pick the stack's top box and carry it to another tower."""
-    from skills.goto import GoToWithBox, GoToWithBoxParams
-    from skills.standoff import standoff_pose
-
     instance, name, offset = carry_instance(trial, settings)
     ep = Episode(instance)
     box = instance.boxes[0].name  # the top of the start stack (b1, or b2 for middle)
-    start_z = float(ep.box_pos(box)[2])
-    record: dict = {"yaw_offset": offset, "tower": name, "box_centre_height": start_z}
+    record: dict = {
+        "yaw_offset": offset,
+        "tower": name,
+        "box_centre_height": float(ep.box_pos(box)[2]),
+    }
+    return pickup_and_carry(ep, box, instance.tower(name), record)
+
+
+def floor_carry_instance(trial: Trial, settings: Settings):
+    """A Hanoi box on the floor at the start tower, the robot at its standoff; the tower
+    it is carried to; the draw."""
+    rng = trial_rng(trial)
+    draw = draw_floor_pickup(rng)
+    instance = single_box_instance(trial, settings, draw)
+    name = str(rng.choice([t.name for t in instance.towers if t.name != instance.start_tower]))
+    return instance, name, draw
+
+
+def carry_floor_trial(trial: Trial, settings: Settings) -> dict:
+    """Pick a Hanoi box up off the floor and carry it to another (empty) tower."""
+    instance, name, draw = floor_carry_instance(trial, settings)
+    ep = Episode(instance)
+    box = instance.boxes[0].name
+    record: dict = {"draw": asdict(draw), "tower": name, "box_centre_height": draw.size[2] / 2}
+    return pickup_and_carry(ep, box, instance.tower(name), record)
+
+
+def pickup_and_carry(ep: Episode, box: str, tower, record: dict) -> dict:
+    """Pick ``box`` up, hold it, carry it to ``tower``'s standoff; the runs into ``record``."""
+    from skills.goto import GoToWithBox, GoToWithBoxParams
+    from skills.standoff import standoff_pose
+
     pickup, run = run_pickup(ep, box, HOLD_AFTER)
     record["pickup"] = run
     if run["status"] != "success" or ep.fallen():
         record["goto"] = None
         return record
     ep.session.held_box = box
-    tower = instance.tower(name)
     here = ep.obs.base_pose[:2]
     target = standoff_pose((tower.x, tower.y), tower.yaw, EMPTY_TOWER_BOX, here)
     grasp = pickup.grasp
@@ -612,6 +658,7 @@ TRIALS = {
     "goto": goto_trial,
     "goto-with-box": goto_with_box_trial,
     "carry-middle": goto_with_box_trial,
+    "carry-floor": carry_floor_trial,
 }
 
 
@@ -801,7 +848,9 @@ def tables(summary: dict) -> list[Table]:
                 )
                 row("goto", setting, g, extra)
             else:
-                top = "b2 on b3" if scenario == "carry-middle" else "b1 on stack"
+                top = {"carry-middle": "b2 on b3", "carry-floor": "on the floor"}.get(
+                    scenario, "b1 on stack"
+                )
                 row(f"pickup ({top})", setting, s["pickup"])
                 g = s["goto_with_box"]
                 extra = (

@@ -56,6 +56,16 @@ class GoToConfig:
     accel: float = 0.4  # m/s^2: speed commands ramp, the gait does not like jumps
     yaw_accel: float = 1.5  # rad/s^2
     turn_first: float = 0.35  # rad; larger heading errors are turned out in place before walking
+    # rad; a turn in place, once begun, goes on until the heading error is this small (it
+    # stopped at turn_first, the walk drifted up to 0.35 rad off its line: traced, Hanoi DR
+    # seed 1017, it reached a stack 16 cm to the side and its sideways fine steps pushed
+    # the bottom box with a knee until the stack fell)
+    turn_done: float = 0.06
+    # m; a target at a stack (inside its inflated disc) is walked to last along its own
+    # heading from this far out, so what fine steps make up is short of the stack, not
+    # beside it (0: no lead-in)
+    lead_in: float = 0.35
+    lead_in_from: float = 0.8  # m; targets nearer than this (a Pickup's approach) take none
     waypoint_radius: float = 0.15  # m; an intermediate waypoint counts as passed
     fine_radius: float = 0.25  # m; closer than this to the target: turn to yaw, fine steps
     tolerance_pos: float = 0.05  # m; arrival tolerance (3 cm did not converge: steps are coarser)
@@ -107,6 +117,12 @@ APPROACH_CONFIG = GoToConfig(tolerance_pos=0.03)
 BACK_OFF_KEEP = 0.20
 ESCAPE_MARGIN = 0.10  # m beyond a stack's inflated disc the back-off ends (then the
 # route planner counts the disc as in the way, not as being left)
+# m beyond a stack's disc within which the pelvis crowds it (a standoff is 0.09-0.16 m
+# beyond the disc: toes 8 cm short of the box), and how far beyond it a back-off ends
+CROWD_MARGIN = 0.06
+CROWD_CLEAR = 0.12
+LEAD_IN_RADIUS = 0.08  # m; the lead-in counts as passed this close (the last leg is straight)
+LEAD_IN_LINE = 0.1  # a robot within this slope of the target's line needs no lead-in
 
 
 @dataclass
@@ -119,6 +135,7 @@ class _Leg:
     waypoints: list[tuple[float, float]] = field(default_factory=list)
     command: tuple[float, float, float] | None = None  # a fine correction's fixed velocity
     until: float = 0.0  # when that correction ends
+    turning: bool = False  # turning in place to face the next waypoint
 
 
 class GoTo(Skill):
@@ -142,6 +159,7 @@ class GoTo(Skill):
         self._anchor_seen = -math.inf  # time of the last anchor detection followed
         self._escape = (math.pi, 0.0)  # back off: (angle to the heading, distance)
         self._escape_from = (0.0, 0.0)
+        self._lead_point: tuple[float, float] | None = None  # the current route's lead-in
 
     # --- what GoTo-with-box changes ---------------------------------------
     def arms(self, obs: Observation) -> dict:
@@ -166,17 +184,23 @@ class GoTo(Skill):
         self._last_command_time = obs.time
         x, y, _ = obs.base_pose
         inflation = self.inflation
-        waypoints = plan_route((x, y), self.target[:2], obs.obstacles, inflation)
+        waypoints = self._route(obs)
         leaving = self._stacks_left(obs)
-        self.first_phase = "back off" if leaving else "waypoint"
+        crowding = [] if leaving else self._stacks_crowding(obs)
+        self.first_phase = "back off" if leaving or crowding else "waypoint"
         # The way out of the stacks the robot stands in, clear of any stack behind it
         # (traced, Hanoi seed 1010: stepping straight back from one tower, the heels met
         # the box on the floor of the next one, 0.9 m away, and the G1 fell over it).
-        self._escape = (
-            escape(obs.base_pose, leaving, obs.obstacles, inflation + ESCAPE_MARGIN, BACK_OFF_KEEP)
-            if leaving
-            else (math.pi, 0.0)
-        )
+        if leaving:
+            self._escape = escape(
+                obs.base_pose, leaving, obs.obstacles, inflation + ESCAPE_MARGIN, BACK_OFF_KEEP
+            )
+        elif crowding:
+            self._escape = escape(
+                obs.base_pose, crowding, obs.obstacles, CROWD_CLEAR, BACK_OFF_KEEP
+            )
+        else:
+            self._escape = (math.pi, 0.0)
         self._escape_from = (x, y)
         self.leg = _Leg("hold", since=obs.time, waypoints=waypoints)
         length = sum(math.dist(a, b) for a, b in zip([(x, y), *waypoints], waypoints, strict=False))
@@ -202,6 +226,44 @@ class GoTo(Skill):
             if math.dist((x, y), (o.x, o.y)) < o.radius + margin
             and math.dist(self.target[:2], (o.x, o.y)) > math.dist((x, y), (o.x, o.y))
         ]
+
+    def _route(self, obs: Observation) -> list[tuple[float, float]]:
+        """Waypoints from where the robot is to the target, through its lead-in if it has one."""
+        here = tuple(obs.base_pose[:2])
+        self._lead_point = self._lead_in(obs)
+        if self._lead_point is None:
+            return plan_route(here, self.target[:2], obs.obstacles, self.inflation)
+        route = plan_route(here, self._lead_point, obs.obstacles, self.inflation)
+        return [*route, self.target[:2]]
+
+    def _lead_in(self, obs: Observation) -> tuple[float, float] | None:
+        """The point ``lead_in`` behind a target at a stack, unless the robot is near the
+        target, already behind it on its line, or the point is crowded by another stack."""
+        lead = self.config.lead_in
+        x, y, _ = obs.base_pose
+        tx, ty, tyaw = self.target
+        c, s = math.cos(tyaw), math.sin(tyaw)
+        along, across = c * (x - tx) + s * (y - ty), -s * (x - tx) + c * (y - ty)
+        at_stack = any(
+            math.dist((tx, ty), (o.x, o.y)) < o.radius + self.inflation for o in obs.obstacles
+        )
+        if lead <= 0.0 or not at_stack or math.hypot(along, across) < self.config.lead_in_from:
+            return None
+        if along < -lead and abs(across) < LEAD_IN_LINE * -along:
+            return None
+        point = (tx - lead * c, ty - lead * s)
+        if any(math.dist(point, (o.x, o.y)) < o.radius + self.footprint for o in obs.obstacles):
+            return None
+        return point
+
+    def _stacks_crowding(self, obs: Observation) -> list:
+        """The stacks closer to the pelvis than any standoff: a box against the shins.
+
+        Traced (Hanoi seed 1001): a box dropped in a carry lay against the left knee; the
+        next GoTo's target was that box's standoff, so no stack counted as left, and the
+        G1 turned in place with the box at its knee and fell."""
+        x, y, _ = obs.base_pose
+        return [o for o in obs.obstacles if math.dist((x, y), (o.x, o.y)) < o.radius + CROWD_MARGIN]
 
     def _follow_anchor(self, obs: Observation) -> None:
         """Move the target with a fresh detection of the anchor box (low-pass filtered)."""
@@ -254,21 +316,24 @@ class GoTo(Skill):
                 # disc did not count as in the way (traced, Hanoi: the straight route from
                 # there passed over the edge of the box just placed, and the G1 fell on it).
                 self._enter("waypoint", obs)
-                self.leg.waypoints = plan_route(
-                    (x, y), self.target[:2], obs.obstacles, self.inflation
-                )
+                self.leg.waypoints = self._route(obs)
             speed = cfg.back_speed
             return self._walk(obs, (speed * math.cos(angle), speed * math.sin(angle), 0.0))
         if leg.phase == "waypoint":
             gx, gy = leg.waypoints[0]
             distance = math.hypot(gx - x, gy - y)
             last = len(leg.waypoints) == 1
+            passed = LEAD_IN_RADIUS if (gx, gy) == self._lead_point else cfg.waypoint_radius
             if last and distance < cfg.fine_radius:
                 self._enter("final turn", obs)
-            elif not last and distance < cfg.waypoint_radius:
+            elif not last and distance < passed:
                 leg.waypoints.pop(0)
             heading_error = wrap_angle(math.atan2(gy - y, gx - x) - yaw)
             if abs(heading_error) > cfg.turn_first:
+                leg.turning = True
+            elif abs(heading_error) < cfg.turn_done:
+                leg.turning = False
+            if leg.turning:
                 return self._walk(obs, (0.0, 0.0, _clip(2.0 * heading_error, cfg.max_turn_rate)))
             speed = min(cfg.max_speed, 0.6 * distance + 0.05) * math.cos(heading_error)
             return self._walk(

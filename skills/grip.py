@@ -22,9 +22,12 @@ from wbc.directive import Directive
 class GripConfig:
     """Hand placement (m) for holding a box; defaults for the G1."""
 
-    squeeze: float = 0.048
-    """hand points commanded this far inside the box's faces: the palms as far in as
-    0.07 m put them when only the wrists collided (measured: 3 kg held through turns)."""
+    squeeze: float = 0.07
+    """hand points commanded this far inside the box's faces.  The controller's hand force
+    (2500 N/m towards the target, at most 80 N) then presses mostly sideways, into the
+    faces, even when a heavy box pulls the hands below their height targets (skill
+    benchmark carry-floor, seeds 0-9: boxes lost in the carry 3 nominal + 2 DR at
+    0.048 m, 1 + 0 at 0.07 m; pickup-floor and its Place back unchanged)."""
     open_margin: float = 0.06
     """hands this far outside the faces while reaching around a box."""
     hinge_open_margin: float = 0.11

@@ -70,6 +70,19 @@ def test_carry_middle_takes_the_middle_box_of_a_two_box_stack():
     assert middle.robot_start == pytest.approx(top.robot_start)
 
 
+def test_carry_floor_carries_one_hanoi_box_from_the_floor_to_another_tower():
+    from hanoi_tamp.world.instance import SAMPLING
+
+    settings = sb.Settings()
+    instance, tower, draw = sb.floor_carry_instance(sb.Trial("carry-floor", False, 4), settings)
+    again, tower_dr, draw_dr = sb.floor_carry_instance(sb.Trial("carry-floor", True, 4), settings)
+    (box,) = instance.boxes
+    assert instance.start_platform == 0.0 and tower != instance.start_tower
+    assert all(SAMPLING.size_range[0] <= e <= SAMPLING.size_range[1] for e in box.size)
+    assert box.mass == pytest.approx(draw.mass)
+    assert (tower_dr, draw_dr) == (tower, draw)  # the same draw with DR
+
+
 def test_benchmark_draws_are_seeded_and_the_same_with_and_without_dr():
     a = sb.draw_pickup(sb.trial_rng(sb.Trial("pickup-place", False, 5)))
     b = sb.draw_pickup(sb.trial_rng(sb.Trial("pickup-place", True, 5)))

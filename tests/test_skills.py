@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from skills.base import BoxObservation, Observation, Obstacle, SkillStatus
+from skills.base import BoxObservation, Observation, Obstacle, SkillStatus, wrap_angle
 from skills.body import G1_BODY
-from skills.goto import GoTo, GoToConfig, GoToParams
+from skills.goto import CROWD_MARGIN, GoTo, GoToConfig, GoToParams
 from skills.grip import GripConfig, LossDetector
 from skills.pickup import Pickup, PickupConfig, PickupParams
 from skills.place import Place, PlaceParams
@@ -223,6 +223,74 @@ def test_goto_steps_out_from_between_two_stacks_without_backing_into_the_one_beh
         if goto.leg.phase in ("hold", "back off"):
             gap = min(gap, math.dist(robot.pose[:2], (behind.x, behind.y)) - behind.radius)
     assert gap >= 0.55 - 0.24 - 0.01  # never nearer the stack behind than it started
+
+
+def test_goto_steps_back_from_a_box_against_its_shins_before_turning():
+    # a dropped box 0.22 m ahead; the target is that box's standoff, seen from the side
+    box = Obstacle("b3", 0.22, 0.0, 0.23)
+    target = (0.22, -0.375, math.pi / 2)
+    robot = KinematicRobot(obstacles=[box])
+    goto = GoTo()
+    obs = robot.observe()
+    goto.start(obs, GoToParams(target))
+    assert goto.first_phase == "back off"
+    first_turn_gap = None
+    for _ in range(3000):
+        directive = goto.step(obs)
+        turning = not directive.stand and abs(directive.velocity[2]) > 1e-6
+        if turning and first_turn_gap is None:
+            first_turn_gap = math.dist(robot.pose[:2], (box.x, box.y)) - box.radius
+        obs = robot.tick(directive)
+        if goto.status.done:
+            break
+    assert goto.status.status is SkillStatus.SUCCESS, goto.status.reason
+    assert first_turn_gap is not None and first_turn_gap >= CROWD_MARGIN
+
+
+def test_goto_from_a_standoff_does_not_step_back_first():
+    # a 0.35 m box straight ahead, the robot at its standoff; the target is the standoff
+    # turned 10 degrees about the box
+    box = Obstacle("b3", 0.375, 0.0, 0.247)
+    turn = math.radians(10.0)
+    target = (0.375 - 0.37 * math.cos(turn), -0.37 * math.sin(turn), turn)
+    goto = GoTo()
+    goto.start(KinematicRobot(obstacles=[box]).observe(), GoToParams(target))
+    assert goto.first_phase == "waypoint"
+
+
+def test_goto_walks_the_last_leg_to_a_stack_along_the_targets_heading():
+    stack = Obstacle("l2", 2.0, 1.2, 0.22)
+    target = standoff_pose((stack.x, stack.y), 0.0, 0.30, (0.0, 0.0))
+    robot = KinematicRobot(obstacles=[stack])
+    goto = GoTo()
+    obs = robot.observe()
+    goto.start(obs, GoToParams(target))
+    beside = None
+    for _ in range(4000):
+        obs = robot.tick(goto.step(obs))
+        if goto.leg.phase != "waypoint" and beside is None and goto.leg.phase != "hold":
+            # what fine steps have left to make up: short of the stack, not beside it
+            c, s = math.cos(target[2]), math.sin(target[2])
+            dx, dy = robot.pose[0] - target[0], robot.pose[1] - target[1]
+            beside = abs(-s * dx + c * dy)
+        if goto.status.done:
+            break
+    assert goto.status.status is SkillStatus.SUCCESS, goto.status.reason
+    assert beside is not None and beside < 0.04
+
+
+def test_goto_turns_in_place_until_it_faces_the_waypoint():
+    robot = KinematicRobot()
+    goto = GoTo()
+    obs = robot.observe()
+    goto.start(obs, GoToParams((0.0, 3.0, math.pi / 2)))
+    for _ in range(2000):
+        directive = goto.step(obs)
+        if goto.leg.phase == "waypoint" and not directive.stand and directive.velocity[0] > 0:
+            break  # the first forward step
+        obs = robot.tick(directive)
+    heading_error = abs(wrap_angle(math.pi / 2 - robot.pose[2]))
+    assert heading_error <= goto.config.turn_done + 0.02
 
 
 def test_goto_times_out_with_a_reason():
