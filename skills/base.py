@@ -193,3 +193,10 @@ class Skill(abc.ABC):
 def wrap_angle(angle: float) -> float:
     """Angle in [-pi, pi)."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def wrap_quarter(angle: float) -> float:
+    """Angle mod 90 degrees, in [-pi/4, pi/4): how far a square box's yaw is from ``angle``'s
+    nearest quarter turn."""
+    quarter = math.pi / 2
+    return (angle + quarter / 2) % quarter - quarter / 2

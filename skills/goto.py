@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from skills.base import Observation, Skill, wrap_angle
+from skills.base import Observation, Skill, wrap_angle, wrap_quarter
 from skills.body import G1_BODY, BodyGeometry
 from skills.grip import (
     GripConfig,
@@ -157,6 +157,7 @@ class GoTo(Skill):
         self.anchor: str | None = None
         self._anchor_offset: np.ndarray | None = None  # target in the anchor box's frame
         self._anchor_seen = -math.inf  # time of the last anchor detection followed
+        self._anchor_yaw = 0.0  # the anchor's yaw last followed, unwrapped mod 90 degrees
         self._escape = (math.pi, 0.0)  # back off: (angle to the heading, distance)
         self._escape_from = (0.0, 0.0)
         self._lead_point: tuple[float, float] | None = None  # the current route's lead-in
@@ -178,7 +179,7 @@ class GoTo(Skill):
         self._anchor_seen = -math.inf
         if self.anchor in obs.boxes:
             box = obs.boxes[self.anchor]
-            self._anchor_offset = _relative(self.target, (box.pos[0], box.pos[1], box.yaw))
+            self._tie_anchor(box)
             self._anchor_seen = obs.time - box.age
         self.command = np.zeros(3)
         self._last_command_time = obs.time
@@ -265,6 +266,11 @@ class GoTo(Skill):
         x, y, _ = obs.base_pose
         return [o for o in obs.obstacles if math.dist((x, y), (o.x, o.y)) < o.radius + CROWD_MARGIN]
 
+    def _tie_anchor(self, box) -> None:
+        """Fix the target in the frame of the anchor ``box`` as it is perceived now."""
+        self._anchor_yaw = box.yaw
+        self._anchor_offset = _relative(self.target, (box.pos[0], box.pos[1], box.yaw))
+
     def _follow_anchor(self, obs: Observation) -> None:
         """Move the target with a fresh detection of the anchor box (low-pass filtered)."""
         box = obs.boxes.get(self.anchor) if self.anchor else None
@@ -275,9 +281,15 @@ class GoTo(Skill):
             return
         self._anchor_seen = seen
         if self._anchor_offset is None:  # first seen on the way: tie the target to it now
-            self._anchor_offset = _relative(self.target, (box.pos[0], box.pos[1], box.yaw))
+            self._tie_anchor(box)
             return
-        wanted = _compose((box.pos[0], box.pos[1], box.yaw), self._anchor_offset)
+        # A box looks the same turned by a quarter: its yaw is followed from the last one,
+        # mod 90 degrees (traced, Hanoi seed 1001 at f29062a: a box knocked over and rolled
+        # read 45, 164, -146, -51 degrees in 3 s, and the target swung round the stack
+        # with each reading, the robot turning after it and kicking the box again)
+        yaw = self._anchor_yaw + wrap_quarter(box.yaw - self._anchor_yaw)
+        self._anchor_yaw = yaw
+        wanted = _compose((box.pos[0], box.pos[1], yaw), self._anchor_offset)
         gain = self.config.anchor_gain
         old = np.asarray(self.target)
         delta = np.array(wanted) - old

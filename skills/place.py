@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skills.base import FINISH_SETTLED, Observation, wrap_angle
+from skills.base import FINISH_SETTLED, Observation, wrap_quarter
 from skills.body import G1_BODY, BodyGeometry
 from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
 from skills.grip import (
@@ -151,9 +151,7 @@ class Place(ManipulationSkill):
         x, y, yaw = self.params.location
         centre = obs.to_base((x, y, self.support + self.size[2] / 2))
         # Square the box to the target: the nearest multiple of 90° to the yaw difference.
-        rel = wrap_angle(yaw - obs.base_pose[2])
-        rel = wrap_angle(rel - round(rel / (math.pi / 2)) * math.pi / 2)
-        return centre, rel
+        return centre, wrap_quarter(yaw - obs.base_pose[2])
 
     def _hands(self, centre: np.ndarray, yaw: float, hand_z: float, inset: float) -> dict:
         """Hands on the box's side faces around ``centre`` (base frame), turned by ``yaw``."""
@@ -377,8 +375,7 @@ class Place(ManipulationSkill):
         x, y, yaw = params.location
         error = math.hypot(box.pos[0] - x, box.pos[1] - y)
         height_error = abs(box.pos[2] - (self.support + self.size[2] / 2))
-        rel = wrap_angle(box.yaw - yaw)
-        yaw_error = abs(wrap_angle(rel - round(rel / (math.pi / 2)) * math.pi / 2))
+        yaw_error = abs(wrap_quarter(box.yaw - yaw))
         self.placed_error = (error, yaw_error)
         if error > cfg.position_tolerance or height_error > cfg.height_tolerance:
             self.fail(

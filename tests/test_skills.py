@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from skills.base import BoxObservation, Observation, Obstacle, SkillStatus, wrap_angle
+from skills.base import (
+    BoxObservation,
+    Observation,
+    Obstacle,
+    SkillStatus,
+    wrap_angle,
+    wrap_quarter,
+)
 from skills.body import G1_BODY
 from skills.goto import CROWD_MARGIN, GoTo, GoToConfig, GoToParams
 from skills.grip import GripConfig, LossDetector
@@ -504,6 +511,37 @@ def test_goto_tied_to_a_seen_box_cancels_the_pose_estimates_drift(anchored):
         assert true_error < 0.03  # the target followed the box, drift and all
     else:
         assert true_error > 0.07  # the believed pose arrived; the true one is off by the shift
+
+
+class TumblingBoxRobot(KinematicRobot):
+    """A kinematic robot that sees its anchor box's yaw read a quarter turn off every other
+    detection (a cube rolled onto another face looks the same)."""
+
+    def __init__(self, box: BoxObservation, **kwargs):
+        super().__init__(**kwargs)
+        self.box, self.reads = box, 0
+
+    def observe(self) -> Observation:
+        self.reads += 1
+        yaw = self.box.yaw + (math.pi / 2 if self.reads % 2 else 0.0)
+        seen = BoxObservation(self.box.name, self.box.pos, yaw, self.box.size, True, 0.0)
+        return _obs(self.t, tuple(self.pose), boxes={"b1": seen})
+
+
+def test_goto_follows_its_anchor_box_mod_a_quarter_turn():
+    box = BoxObservation("b1", np.array([1.6, 0.0, 0.17]), 0.0, np.full(3, 0.33))
+    target = (1.2, 0.0, 0.0)
+    robot = TumblingBoxRobot(box)
+    goto = GoTo()
+    status = run(goto, robot, GoToParams(target, anchor="b1"))
+    assert status.status is SkillStatus.SUCCESS
+    assert math.dist(robot.pose[:2], target[:2]) < 0.05  # not swung round the box
+    assert abs(wrap_angle(robot.pose[2])) < 0.1
+
+
+def test_wrap_quarter_is_the_offset_from_the_nearest_quarter_turn():
+    assert wrap_quarter(math.radians(100.0)) == pytest.approx(math.radians(10.0))
+    assert wrap_quarter(math.radians(-50.0)) == pytest.approx(math.radians(40.0))
 
 
 def _loaded(t: float, total: float) -> Observation:
