@@ -15,8 +15,10 @@ from hanoi_tamp.world.perception import (
     Perception,
     PerceptionConfig,
     TrueBox,
+    footprint_yaw,
     quat_from_yaw,
     quat_mul,
+    yaw_of_quat,
 )
 from hanoi_tamp.world.symbolic import PerceptionError, symbolic_state_from_percept
 
@@ -397,3 +399,16 @@ def test_filtered_localization_beats_jumping_to_each_fix():
             errors[mode].append(xy_error(percept, truth))
     rms = {k: math.sqrt(float(np.mean(np.square(v)))) for k, v in errors.items()}
     assert rms["filter"] < 0.4 * rms["reset"]
+
+
+@pytest.mark.parametrize("yaw", [0.3, -2.0])
+def test_footprint_yaw_is_steady_for_a_box_rolled_onto_its_side(yaw):
+    upright = quat_from_yaw(yaw)
+    assert footprint_yaw(upright) == pytest.approx(yaw_of_quat(upright))
+    # rolled a quarter turn about its own y axis, then wobbling a little about it
+    for wobble in (-0.05, 0.0, 0.05):
+        half = 0.5 * (math.pi / 2 + wobble)
+        rolled = quat_mul(upright, np.array([math.cos(half), 0.0, math.sin(half), 0.0]))
+        # the footprint keeps its heading mod a quarter turn; x's heading is gone
+        offset = (footprint_yaw(rolled) - yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
+        assert offset == pytest.approx(0.0, abs=1e-6)

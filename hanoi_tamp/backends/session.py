@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from hanoi_tamp.backends.mujoco_backend import MujocoBackend
-from hanoi_tamp.world.perception import Percept, yaw_of_quat
+from hanoi_tamp.world.perception import Percept, footprint_yaw
 from skills.base import SKILL_DT, BoxObservation, Observation, Obstacle
 from wbc.controller import WholeBodyController
 from wbc.directive import Directive
@@ -97,7 +97,7 @@ class RobotSession:
             name: BoxObservation(
                 name=name,
                 pos=belief.pos.copy(),
-                yaw=yaw_of_quat(belief.quat),
+                yaw=footprint_yaw(belief.quat),
                 size=belief.size.copy(),
                 visible=belief.visible,
                 age=max(0.0, percept.time - belief.last_seen),

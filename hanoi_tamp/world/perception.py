@@ -63,6 +63,17 @@ def yaw_of_quat(quat: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def footprint_yaw(quat: np.ndarray) -> float:
+    """Heading of a box's footprint: of its axes that are not the most vertical one, the
+    first's heading.  The same as :func:`yaw_of_quat` for a box standing on its bottom; a
+    box rolled onto a side keeps a steady yaw (its x axis then points up, and that
+    axis's heading is noise)."""
+    rot = quat_to_mat(quat)
+    up = int(np.argmax(np.abs(rot[2])))
+    axis = 1 if up == 0 else 0
+    return math.atan2(rot[1, axis], rot[0, axis])
+
+
 def quat_to_mat(quat: np.ndarray) -> np.ndarray:
     """3x3 rotation matrix of a unit quaternion."""
     w, x, y, z = quat

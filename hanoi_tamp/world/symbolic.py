@@ -32,7 +32,12 @@ import numpy as np
 
 from hanoi_tamp.errors import HanoiTampError
 from hanoi_tamp.planning.state import ROBOT_START, SymbolicState
-from hanoi_tamp.world.perception import BoxBelief, Percept, quat_to_mat, yaw_of_quat
+from hanoi_tamp.world.perception import (
+    BoxBelief,
+    Percept,
+    footprint_yaw,
+    quat_to_mat,
+)
 
 SPOT_PREFIX = "spot-"
 
@@ -173,7 +178,7 @@ def symbolic_state_from_percept(
     for spot in sorted(spot_stacks, key=natural_key):
         towers[spot] = spot_stacks[spot]
         base_box = free[spot_stacks[spot][0]]
-        spots[spot] = (float(base_box.pos[0]), float(base_box.pos[1]), yaw_of_quat(base_box.quat))
+        spots[spot] = (float(base_box.pos[0]), float(base_box.pos[1]), footprint_yaw(base_box.quat))
 
     location_xy = dict(tower_xy)
     location_xy.update({s: np.array(p[:2]) for s, p in spots.items()})
