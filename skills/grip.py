@@ -26,8 +26,8 @@ class GripConfig:
     """hand points commanded this far inside the box's faces.  The controller's hand force
     (2500 N/m towards the target, at most 80 N) then presses mostly sideways, into the
     faces, even when a heavy box pulls the hands below their height targets (skill
-    benchmark carry-floor, seeds 0-9: boxes lost in the carry 3 nominal + 2 DR at
-    0.048 m, 1 + 0 at 0.07 m; pickup-floor and its Place back unchanged)."""
+    benchmark carry-floor, seeds 0-7: boxes lost in the carry 2 nominal + 2 DR at
+    0.048 m, 0 + 0 at 0.07 m; pickup-floor and its Place back unchanged)."""
     open_margin: float = 0.06
     """hands this far outside the faces while reaching around a box."""
     hinge_open_margin: float = 0.11
