@@ -42,6 +42,11 @@ same in both settings too.
    floor), picked up, held 1 s, then carried with GoToWithBox to the standoff
    of another (empty) tower: how every Hanoi episode carries its largest box,
    and where the benchmark's lost boxes came from.
+7. ``carry-floor-heavy``.  Scenario 6 with the box's mass drawn from the top of
+   the Hanoi range, :data:`HEAVY_MASS` (2.5-3.0 kg): in Hanoi runs at a36f410
+   the boxes lost in carries were all floor boxes of 2.2-3.0 kg (23 of the 34
+   floor carries of a box over 2.5 kg lost it, none below 2.2 kg); scenario 6
+   draws few such boxes.
 
 Success is reported twice: by the skill's own status, and by ground truth
 (:func:`pickup_truth`, :func:`place_truth`, :func:`arrival_truth`); a trial
@@ -100,6 +105,7 @@ SCENARIOS = (
     "goto-with-box",
     "carry-middle",
     "carry-floor",
+    "carry-floor-heavy",
 )
 PICK_SCENARIOS = ("pickup-place", "pickup-floor")  # a Pickup then a Place back
 BENCH_VERSION = 1  # bump when a change makes old trial records incomparable
@@ -114,6 +120,7 @@ SUPPORT_RANGE = (0.0, 0.95)  # m, support height (platform top; 0 = the floor)
 FLOOR_SHARE = 0.1  # share of pickup-place trials with the box on the floor (no platform)
 YAW_OFFSET = math.radians(18.0)  # rad; the robot starts turned by up to this about the tower
 CARRY_YAW_OFFSET = 0.0  # rad; goto-with-box starts square-on (turned, the knee hits the stack)
+HEAVY_MASS = (2.5, 3.0)  # kg, carry-floor-heavy's box mass
 LOW_SUPPORT = 0.2  # m; supports below this are "low boxes"
 EMPTY_TOWER_BOX = 0.30  # m; standoff box size for an empty tower
 HOLD_AFTER_PICKUP = 2.0  # s
@@ -130,6 +137,7 @@ _STREAM = {
     "pickup-floor": 404,
     "carry-middle": 505,
     "carry-floor": 606,
+    "carry-floor-heavy": 707,
 }
 
 
@@ -178,12 +186,15 @@ class PickupDraw:
     yaw_offset: float  # rad
 
 
-def draw_floor_pickup(rng: np.random.Generator) -> PickupDraw:
-    """A Humanoid Hanoi box (the instance sampler's size, mass and friction) on the floor."""
+def draw_floor_pickup(
+    rng: np.random.Generator, mass_range: tuple[float, float] | None = None
+) -> PickupDraw:
+    """A Humanoid Hanoi box (the instance sampler's size, mass and friction) on the floor;
+    its mass from ``mass_range`` if given."""
     from hanoi_tamp.world.instance import SAMPLING
 
     size = tuple(float(v) for v in rng.uniform(*SAMPLING.size_range, size=3))
-    mass = float(rng.uniform(*SAMPLING.mass))
+    mass = float(rng.uniform(*(mass_range or SAMPLING.mass)))
     friction = float(rng.uniform(*SAMPLING.friction))
     yaw_offset = float(rng.uniform(-YAW_OFFSET, YAW_OFFSET))
     return PickupDraw(size, mass, friction, 0.0, yaw_offset)
@@ -607,7 +618,8 @@ def floor_carry_instance(trial: Trial, settings: Settings):
     """A Hanoi box on the floor at the start tower, the robot at its standoff; the tower
     it is carried to; the draw."""
     rng = trial_rng(trial)
-    draw = draw_floor_pickup(rng)
+    heavy = trial.scenario == "carry-floor-heavy"
+    draw = draw_floor_pickup(rng, HEAVY_MASS if heavy else None)
     instance = single_box_instance(trial, settings, draw)
     name = str(rng.choice([t.name for t in instance.towers if t.name != instance.start_tower]))
     return instance, name, draw
@@ -659,6 +671,7 @@ TRIALS = {
     "goto-with-box": goto_with_box_trial,
     "carry-middle": goto_with_box_trial,
     "carry-floor": carry_floor_trial,
+    "carry-floor-heavy": carry_floor_trial,
 }
 
 
@@ -848,9 +861,11 @@ def tables(summary: dict) -> list[Table]:
                 )
                 row("goto", setting, g, extra)
             else:
-                top = {"carry-middle": "b2 on b3", "carry-floor": "on the floor"}.get(
-                    scenario, "b1 on stack"
-                )
+                top = {
+                    "carry-middle": "b2 on b3",
+                    "carry-floor": "on the floor",
+                    "carry-floor-heavy": "on the floor, 2.5-3 kg",
+                }.get(scenario, "b1 on stack")
                 row(f"pickup ({top})", setting, s["pickup"])
                 g = s["goto_with_box"]
                 extra = (

@@ -28,6 +28,7 @@ from skills.body import G1_BODY, BodyGeometry
 from skills.grip import (
     GripConfig,
     LossDetector,
+    carry_forward,
     hand_separation,
     held_palm_pitch,
     hold_hands,
@@ -457,12 +458,12 @@ class GoToWithBox(GoTo):
         self.loss = LossDetector(self.grip)
         self.palm_pitch = held_palm_pitch(obs, self.grip)
         # The box sweeps a disc reaching its far face ahead of the pelvis.
-        hand_x = self.grip.carry_forward
+        hand_x = carry_forward(self.grip, self.palm_pitch)
         self.footprint = max(self.body.footprint_radius, hand_x + self.box_depth / 2)
         super()._start(obs, GoToParams(params.target, params.anchor))
 
     def arms(self, obs: Observation) -> dict:
-        hands = hold_hands(self.box_width, self.grip)
+        hands = hold_hands(self.box_width, self.grip, self.palm_pitch)
         return {"hands": hands, "palms": palms_for(hands, self.grip, self.palm_pitch)}
 
     def check_hold(self, obs: Observation) -> str | None:

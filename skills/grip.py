@@ -38,8 +38,16 @@ class GripConfig:
     """hand point behind the palm surface (G1 rubber hand: its mesh reaches 0.045 m
     inwards of the hand point and 0.022 m outwards)."""
     carry_forward: float = 0.40
-    """hand distance ahead of the pelvis while carrying (drawn in closer, a box taken
-    from a stack swung out of the palms in the measured runs)."""
+    """hand distance ahead of the pelvis while carrying a box taken standing or squatting
+    (drawn in closer, a box taken from a stack swung out of the palms in the measured
+    runs)."""
+    carry_forward_hinge: float = 0.47
+    """the same for a box taken with a hip hinge (off the floor).  The arms do not reach
+    it with a heavy box: it stops the hands near 0.41 m and the hand force pulls forwards.
+    At 0.40 m a 2.9 kg box came up tilted 30° between the palms and the elbows, which
+    rest on its top edges, and slipped out within 30 s of carrying (skill benchmark
+    carry-floor with the mass set to 2.9 kg: lost on seeds 0-7 of 8 nominal; 0.47 m: held
+    on 8 of 8 nominal and 4 of 4 DR)."""
     carry_height: float = 0.20
     """hand height above the pelvis while carrying (measured on stack-top pickups, truth
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
@@ -102,13 +110,20 @@ def carry_directive(
 ) -> Directive:
     """Standing or walking (``components``) with a box ``width`` wide held for carrying,
     the palms at ``pitch`` (by default the grip's)."""
-    hands = hold_hands(width, grip)
+    hands = hold_hands(width, grip, pitch)
     return Directive(hands=hands, palms=palms_for(hands, grip, pitch), **components)
 
 
-def hold_hands(width: float, grip: GripConfig) -> dict:
-    """The carrying hand targets for a box ``width`` wide."""
-    return squeeze_hands(width, grip.carry_forward, grip.carry_height, grip.squeeze)
+def carry_forward(grip: GripConfig, pitch: float | None = None) -> float:
+    """How far ahead of the pelvis the hands carry a box held at palm ``pitch`` (by default
+    the grip's, the hip hinge's)."""
+    hinged = grip.palm_pitch is not None and pitch in (None, grip.palm_pitch)
+    return grip.carry_forward_hinge if hinged else grip.carry_forward
+
+
+def hold_hands(width: float, grip: GripConfig, pitch: float | None = None) -> dict:
+    """The carrying hand targets for a box ``width`` wide held at palm ``pitch``."""
+    return squeeze_hands(width, carry_forward(grip, pitch), grip.carry_height, grip.squeeze)
 
 
 def hand_separation(obs: Observation) -> float:

@@ -288,7 +288,7 @@ class Pickup(ManipulationSkill):
         rise = smoothstep(min(1.0, t / 0.45))
         draw = min(1.0, max(0.0, (t - 0.5) / 0.4))
         start = self.posture
-        carry = hold_hands(grasp.width, self.grip)
+        carry = hold_hands(grasp.width, self.grip, self.palm_pitch)
         raised = replace(start, hand_z=start.hand_z + self._raise_height)
         grip_now = hand_targets(grasp, raised, self.grip, self.grip.squeeze)
         hands = {}

@@ -83,6 +83,16 @@ def test_carry_floor_carries_one_hanoi_box_from_the_floor_to_another_tower():
     assert (tower_dr, draw_dr) == (tower, draw)  # the same draw with DR
 
 
+def test_carry_floor_heavy_draws_its_box_mass_from_the_top_of_the_hanoi_range():
+    settings = sb.Settings()
+    masses = [
+        sb.floor_carry_instance(sb.Trial("carry-floor-heavy", False, s), settings)[0].boxes[0].mass
+        for s in range(20)
+    ]
+    assert all(sb.HEAVY_MASS[0] <= m <= sb.HEAVY_MASS[1] for m in masses)
+    assert len(set(masses)) == 20
+
+
 def test_benchmark_draws_are_seeded_and_the_same_with_and_without_dr():
     a = sb.draw_pickup(sb.trial_rng(sb.Trial("pickup-place", False, 5)))
     b = sb.draw_pickup(sb.trial_rng(sb.Trial("pickup-place", True, 5)))
