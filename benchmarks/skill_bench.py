@@ -43,10 +43,9 @@ same in both settings too.
    of another (empty) tower: how every Hanoi episode carries its largest box,
    and where the benchmark's lost boxes came from.
 7. ``carry-floor-heavy``.  Scenario 6 with the box's mass drawn from the top of
-   the Hanoi range, :data:`HEAVY_MASS` (2.5-3.0 kg): in Hanoi runs at a36f410
-   the boxes lost in carries were all floor boxes of 2.2-3.0 kg (23 of the 34
-   floor carries of a box over 2.5 kg lost it, none below 2.2 kg); scenario 6
-   draws few such boxes.
+   the Hanoi range, :data:`HEAVY_MASS` (2.5-3.0 kg): in the Hanoi runs at
+   f29062a and a36f410, floor carries of a box over 2.5 kg lost it 22 times in
+   33, of a box under 2.2 kg once in 78; scenario 6 draws few heavy boxes.
 
 Success is reported twice: by the skill's own status, and by ground truth
 (:func:`pickup_truth`, :func:`place_truth`, :func:`arrival_truth`); a trial
