@@ -46,6 +46,12 @@ same in both settings too.
    the Hanoi range, :data:`HEAVY_MASS` (2.5-3.0 kg): in the Hanoi runs at
    f29062a and a36f410, floor carries of a box over 2.5 kg lost it 22 times in
    33, of a box under 2.2 kg once in 78; scenario 6 draws few heavy boxes.
+8. ``first-move``.  Scenario 4's carry of the stack's top box, then, if it
+   arrived holding the box, Place on the floor at the target tower
+   (``PlaceParams(box, tower pose, onto=None, support_height=0)``; the carry
+   ends at the standoff for that, as the executor grounds it) and 1 s
+   standing: the first move of every Hanoi episode, whose Place ended 4 of the
+   40 Hanoi episodes at f29062a and a36f410.
 
 Success is reported twice: by the skill's own status, and by ground truth
 (:func:`pickup_truth`, :func:`place_truth`, :func:`arrival_truth`); a trial
@@ -105,6 +111,7 @@ SCENARIOS = (
     "carry-middle",
     "carry-floor",
     "carry-floor-heavy",
+    "first-move",
 )
 PICK_SCENARIOS = ("pickup-place", "pickup-floor")  # a Pickup then a Place back
 BENCH_VERSION = 1  # bump when a change makes old trial records incomparable
@@ -137,6 +144,7 @@ _STREAM = {
     "carry-middle": 505,
     "carry-floor": 606,
     "carry-floor-heavy": 707,
+    "first-move": 808,
 }
 
 
@@ -517,8 +525,6 @@ def single_box_instance(trial: Trial, settings: Settings, draw: PickupDraw):
 
 
 def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
-    from skills.place import Place, PlaceParams
-
     floor_only = trial.scenario == "pickup-floor"
     draw = (draw_floor_pickup if floor_only else draw_pickup)(trial_rng(trial))
     instance = single_box_instance(trial, settings, draw)
@@ -537,23 +543,29 @@ def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
         record["place"] = None
         return record
     ep.session.held_box = name
+    record["place"] = run_place(ep, name, tower, draw.support)
+    return record
+
+
+def run_place(ep: Episode, box: str, tower, support: float) -> dict:
+    """Place the held ``box`` at ``tower`` on a support ``support`` high; the run, scored."""
+    from skills.place import Place, PlaceParams
+
     target = (tower.x, tower.y, tower.yaw)
     place = Place()
     since = ep.obs.time
-    run = ep.run_skill(
-        place, PlaceParams(name, target, onto=None, support_height=draw.support), held=name
-    )
+    params = PlaceParams(box, target, onto=None, support_height=support)
+    run = ep.run_skill(place, params, held=box)
     ep.session.held_box = None
     ep.hold(place, HOLD_AFTER)
-    run["truth"] = place_truth(ep, name, target, draw.support)
+    run["truth"] = place_truth(ep, box, target, support)
     if place.placed_error is not None:
         run["believed_error"] = {
             "position_cm": 100 * place.placed_error[0],
             "yaw_deg": math.degrees(place.placed_error[1]),
         }
     run["events"] = ep.events(since)
-    record["place"] = run
-    return record
+    return run
 
 
 def _widest(instance, tower: str) -> float:
@@ -602,6 +614,11 @@ def carry_instance(trial: Trial, settings: Settings):
 
 def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
     """Pick the stack's top box and carry it to another tower."""
+    return _stack_carry(trial, settings)[0]
+
+
+def _stack_carry(trial: Trial, settings: Settings, to_place: bool = False):
+    """Scenario 4's carry: its record, the episode, the box and the target tower."""
     instance, name, offset = carry_instance(trial, settings)
     ep = Episode(instance)
     box = instance.boxes[0].name  # the top of the start stack (b1, or b2 for middle)
@@ -610,7 +627,17 @@ def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
         "tower": name,
         "box_centre_height": float(ep.box_pos(box)[2]),
     }
-    return pickup_and_carry(ep, box, instance.tower(name), record)
+    tower = instance.tower(name)
+    return pickup_and_carry(ep, box, tower, record, to_place), ep, box, tower
+
+
+def first_move_trial(trial: Trial, settings: Settings) -> dict:
+    """Carry the stack's top box to another tower and set it down on the floor there."""
+    record, ep, box, tower = _stack_carry(trial, settings, to_place=True)
+    carry = record["goto"]
+    held = bool(carry) and carry["status"] == "success" and carry["truth"]["box_held"]
+    record["place"] = run_place(ep, box, tower, 0.0) if held and not ep.fallen() else None
+    return record
 
 
 def floor_carry_instance(trial: Trial, settings: Settings):
@@ -633,8 +660,10 @@ def carry_floor_trial(trial: Trial, settings: Settings) -> dict:
     return pickup_and_carry(ep, box, instance.tower(name), record)
 
 
-def pickup_and_carry(ep: Episode, box: str, tower, record: dict) -> dict:
-    """Pick ``box`` up, hold it, carry it to ``tower``'s standoff; the runs into ``record``."""
+def pickup_and_carry(ep: Episode, box: str, tower, record: dict, to_place: bool = False) -> dict:
+    """Pick ``box`` up, hold it, carry it to ``tower``'s standoff (``to_place``: the one for
+    setting it down on the floor there, as the executor grounds it); the runs into
+    ``record``."""
     from skills.goto import GoToWithBox, GoToWithBoxParams
     from skills.standoff import standoff_pose
 
@@ -645,8 +674,12 @@ def pickup_and_carry(ep: Episode, box: str, tower, record: dict) -> dict:
         return record
     ep.session.held_box = box
     here = ep.obs.base_pose[:2]
-    target = standoff_pose((tower.x, tower.y), tower.yaw, EMPTY_TOWER_BOX, here)
     grasp = pickup.grasp
+    if to_place:
+        size = next(b.size for b in ep.instance.boxes if b.name == box)
+        target = standoff_pose((tower.x, tower.y), tower.yaw, size, here, floor=True, placing=True)
+    else:
+        target = standoff_pose((tower.x, tower.y), tower.yaw, EMPTY_TOWER_BOX, here)
     since = ep.obs.time
     params = GoToWithBoxParams(target, box, grasp.width, grasp.depth)
     run = run_arrival(ep, GoToWithBox(), params, target, held=box)
@@ -671,6 +704,7 @@ TRIALS = {
     "carry-middle": goto_with_box_trial,
     "carry-floor": carry_floor_trial,
     "carry-floor-heavy": carry_floor_trial,
+    "first-move": first_move_trial,
 }
 
 
@@ -794,6 +828,9 @@ def summarize_setting(scenario: str, records: list[dict]) -> dict:
         out["goto_with_box"] = summarize_skill(
             [r["goto"] for r in valid if r.get("goto")], _goto_extra
         )
+        if scenario == "first-move":
+            places = [r["place"] for r in valid if r.get("place")]
+            out["place"] = summarize_skill(places, _place_extra)
     return out
 
 
@@ -817,6 +854,12 @@ def _pct(value) -> str:
 
 def _mean(stats, digits: int = 1) -> str:
     return "-" if not stats else f"{stats['mean']:.{digits}f}"
+
+
+def _place_errors(place: dict) -> str:
+    if not place["runs"]:
+        return ""
+    return f"{_mean(place['position_error_cm'])} cm, {_mean(place['yaw_error_deg'])}°"
 
 
 def tables(summary: dict) -> list[Table]:
@@ -845,13 +888,7 @@ def tables(summary: dict) -> list[Table]:
                     g = s[group]
                     label = group if scenario == "pickup-place" else "Hanoi box on the floor"
                     row(f"pickup ({label})", setting, g["pickup"])
-                    p = g["place"]
-                    extra = (
-                        f"{_mean(p['position_error_cm'])} cm, {_mean(p['yaw_error_deg'])}°"
-                        if p["runs"]
-                        else ""
-                    )
-                    row(f"place ({label})", setting, p, extra)
+                    row(f"place ({label})", setting, g["place"], _place_errors(g["place"]))
             elif scenario == "goto":
                 g = s["goto"]
                 extra = (
@@ -872,6 +909,8 @@ def tables(summary: dict) -> list[Table]:
                     f"coll {g['collision_trials']}, drop {g['dropped']}"
                 )
                 row("goto-with-box", setting, g, extra)
+                if "place" in s:
+                    row("place (on the floor)", setting, s["place"], _place_errors(s["place"]))
     table = Table(title="skill benchmark (success: skill and ground truth agree)")
     for column in (
         "skill",

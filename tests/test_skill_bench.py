@@ -210,6 +210,27 @@ def test_goto_summary_errors_collisions_and_tolerance():
     assert sb.tables(sb.summarize(records))  # renders
 
 
+def test_first_move_summary_scores_the_carry_and_the_place_after_it():
+    def carry(ok=True):
+        run = _run(truth=ok, failed=() if ok else ("box_held",), position_error_cm=2.0)
+        run["truth"] |= {"yaw_error_deg": 1.0, "tolerance_cm": 6.0, "tolerance_deg": 4.0}
+        run["collision"], run["dropped"] = False, not ok
+        return run
+
+    records = [
+        _record("first-move", 0, pickup=_run(), goto=carry(), place=_placed(2.0, 1.0)),
+        _record("first-move", 1, pickup=_run(), goto=carry(), place=_placed(12.0, 3.0, False)),
+        _record("first-move", 2, pickup=_run(), goto=carry(False), place=None),
+    ]
+    s = sb.summarize(records)["first-move"]["dr"]
+    assert s["goto_with_box"]["runs"] == 3 and s["goto_with_box"]["dropped"] == 1
+    assert s["place"]["runs"] == 2
+    assert s["place"]["success"] == pytest.approx(0.5)
+    assert s["place"]["position_error_cm"]["mean"] == pytest.approx(7.0)  # both came to rest
+    (table,) = sb.tables({"first-move": {"dr": s}})
+    assert "place (on the floor)" in list(table.columns[0].cells)
+
+
 def test_resume_skips_finished_trials_and_torn_lines(tmp_path):
     log = trials.TrialLog(tmp_path / "trials.jsonl")
     log.append(_record("goto", 0))
