@@ -46,8 +46,9 @@ class GripConfig:
     it with a heavy box: it stops the hands near 0.41 m and the hand force pulls forwards.
     At 0.40 m a 2.9 kg box came up tilted 30° between the palms and the elbows, which
     rest on its top edges, and slipped out within 30 s of carrying (skill benchmark
-    carry-floor with the mass set to 2.9 kg: lost on seeds 0-7 of 8 nominal; 0.47 m: held
-    on 8 of 8 nominal and 4 of 4 DR)."""
+    carry-floor-heavy, seeds 0-7: lost 6 + 6 of 8 + 8 at 0.40 m, 0 + 1 at 0.47 m).  In Hanoi
+    such boxes, now kept, fell more often when set down on the floor: see
+    docs/benchmark.md."""
     carry_height: float = 0.20
     """hand height above the pelvis while carrying (measured on stack-top pickups, truth
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
