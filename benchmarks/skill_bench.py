@@ -675,11 +675,9 @@ def pickup_and_carry(ep: Episode, box: str, tower, record: dict, to_place: bool 
     ep.session.held_box = box
     here = ep.obs.base_pose[:2]
     grasp = pickup.grasp
-    if to_place:
-        size = next(b.size for b in ep.instance.boxes if b.name == box)
-        target = standoff_pose((tower.x, tower.y), tower.yaw, size, here, floor=True, placing=True)
-    else:
-        target = standoff_pose((tower.x, tower.y), tower.yaw, EMPTY_TOWER_BOX, here)
+    size = next(b.size for b in ep.instance.boxes if b.name == box) if to_place else EMPTY_TOWER_BOX
+    xy = (tower.x, tower.y)
+    target = standoff_pose(xy, tower.yaw, size, here, floor=to_place, placing=to_place)
     since = ep.obs.time
     params = GoToWithBoxParams(target, box, grasp.width, grasp.depth)
     run = run_arrival(ep, GoToWithBox(), params, target, held=box)
