@@ -52,6 +52,11 @@ same in both settings too.
    ends at the standoff for that, as the executor grounds it) and 1 s
    standing: the first move of every Hanoi episode, whose Place ended 4 of the
    40 Hanoi episodes at f29062a and a36f410.
+9. ``floor-move``.  Hanoi's fourth move: a box of the instance sampler's
+   ``large`` size bin (0.32-0.35 m edges, mass from the whole Hanoi range) taken
+   off the floor, carried to another tower's floor-placing standoff and set down
+   on the floor there, as in scenario 8.  At e3ae071, 7 of 14 such Places in the
+   Hanoi runs on seeds 1010-1019 ended in a fall.
 
 Success is reported twice: by the skill's own status, and by ground truth
 (:func:`pickup_truth`, :func:`place_truth`, :func:`arrival_truth`); a trial
@@ -112,8 +117,10 @@ SCENARIOS = (
     "carry-floor",
     "carry-floor-heavy",
     "first-move",
+    "floor-move",
 )
 PICK_SCENARIOS = ("pickup-place", "pickup-floor")  # a Pickup then a Place back
+MOVE_SCENARIOS = ("first-move", "floor-move")  # a carry, then a Place on the floor
 BENCH_VERSION = 1  # bump when a change makes old trial records incomparable
 
 #: Published skill-training ranges, edges restricted to what fits between the hands.
@@ -145,6 +152,7 @@ _STREAM = {
     "carry-floor": 606,
     "carry-floor-heavy": 707,
     "first-move": 808,
+    "floor-move": 909,
 }
 
 
@@ -194,13 +202,15 @@ class PickupDraw:
 
 
 def draw_floor_pickup(
-    rng: np.random.Generator, mass_range: tuple[float, float] | None = None
+    rng: np.random.Generator,
+    mass_range: tuple[float, float] | None = None,
+    size_range: tuple[float, float] | None = None,
 ) -> PickupDraw:
     """A Humanoid Hanoi box (the instance sampler's size, mass and friction) on the floor;
-    its mass from ``mass_range`` if given."""
+    its mass from ``mass_range`` and its edges from ``size_range`` if given."""
     from hanoi_tamp.world.instance import SAMPLING
 
-    size = tuple(float(v) for v in rng.uniform(*SAMPLING.size_range, size=3))
+    size = tuple(float(v) for v in rng.uniform(*(size_range or SAMPLING.size_range), size=3))
     mass = float(rng.uniform(*(mass_range or SAMPLING.mass)))
     friction = float(rng.uniform(*SAMPLING.friction))
     yaw_offset = float(rng.uniform(-YAW_OFFSET, YAW_OFFSET))
@@ -633,7 +643,21 @@ def _stack_carry(trial: Trial, settings: Settings, to_place: bool = False):
 
 def first_move_trial(trial: Trial, settings: Settings) -> dict:
     """Carry the stack's top box to another tower and set it down on the floor there."""
-    record, ep, box, tower = _stack_carry(trial, settings, to_place=True)
+    return _place_after_carry(*_stack_carry(trial, settings, to_place=True))
+
+
+def floor_move_trial(trial: Trial, settings: Settings) -> dict:
+    """Carry a large box from the floor at one tower to the floor at another."""
+    instance, name, draw = floor_carry_instance(trial, settings)
+    ep = Episode(instance)
+    box = instance.boxes[0].name
+    tower = instance.tower(name)
+    record: dict = {"draw": asdict(draw), "tower": name, "box_centre_height": draw.size[2] / 2}
+    return _place_after_carry(pickup_and_carry(ep, box, tower, record, True), ep, box, tower)
+
+
+def _place_after_carry(record: dict, ep: Episode, box: str, tower) -> dict:
+    """Set ``box`` down on the floor at ``tower`` if the carry arrived holding it."""
     carry = record["goto"]
     held = bool(carry) and carry["status"] == "success" and carry["truth"]["box_held"]
     record["place"] = run_place(ep, box, tower, 0.0) if held and not ep.fallen() else None
@@ -643,9 +667,12 @@ def first_move_trial(trial: Trial, settings: Settings) -> dict:
 def floor_carry_instance(trial: Trial, settings: Settings):
     """A Hanoi box on the floor at the start tower, the robot at its standoff; the tower
     it is carried to; the draw."""
+    from hanoi_tamp.world.instance import SAMPLING
+
     rng = trial_rng(trial)
     heavy = trial.scenario == "carry-floor-heavy"
-    draw = draw_floor_pickup(rng, HEAVY_MASS if heavy else None)
+    large = SAMPLING.size_bins["large"] if trial.scenario == "floor-move" else None
+    draw = draw_floor_pickup(rng, HEAVY_MASS if heavy else None, large)
     instance = single_box_instance(trial, settings, draw)
     name = str(rng.choice([t.name for t in instance.towers if t.name != instance.start_tower]))
     return instance, name, draw
@@ -703,6 +730,7 @@ TRIALS = {
     "carry-floor": carry_floor_trial,
     "carry-floor-heavy": carry_floor_trial,
     "first-move": first_move_trial,
+    "floor-move": floor_move_trial,
 }
 
 
@@ -826,7 +854,7 @@ def summarize_setting(scenario: str, records: list[dict]) -> dict:
         out["goto_with_box"] = summarize_skill(
             [r["goto"] for r in valid if r.get("goto")], _goto_extra
         )
-        if scenario == "first-move":
+        if scenario in MOVE_SCENARIOS:
             places = [r["place"] for r in valid if r.get("place")]
             out["place"] = summarize_skill(places, _place_extra)
     return out
@@ -899,6 +927,7 @@ def tables(summary: dict) -> list[Table]:
                     "carry-middle": "b2 on b3",
                     "carry-floor": "on the floor",
                     "carry-floor-heavy": "on the floor, 2.5-3 kg",
+                    "floor-move": "large box on the floor",
                 }.get(scenario, "b1 on stack")
                 row(f"pickup ({top})", setting, s["pickup"])
                 g = s["goto_with_box"]

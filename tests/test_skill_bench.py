@@ -93,6 +93,20 @@ def test_carry_floor_heavy_draws_its_box_mass_from_the_top_of_the_hanoi_range():
     assert len(set(masses)) == 20
 
 
+def test_floor_move_draws_large_hanoi_boxes_over_the_whole_mass_range():
+    from hanoi_tamp.world.instance import SAMPLING
+
+    settings = sb.Settings()
+    boxes = [
+        sb.floor_carry_instance(sb.Trial("floor-move", False, s), settings)[0].boxes[0]
+        for s in range(30)
+    ]
+    low, high = SAMPLING.size_bins["large"]
+    assert all(low <= e <= high for b in boxes for e in b.size)
+    masses = [b.mass for b in boxes]
+    assert min(masses) < 1.5 and max(masses) > 2.5  # not only the heavy ones
+
+
 def test_benchmark_draws_are_seeded_and_the_same_with_and_without_dr():
     a = sb.draw_pickup(sb.trial_rng(sb.Trial("pickup-place", False, 5)))
     b = sb.draw_pickup(sb.trial_rng(sb.Trial("pickup-place", True, 5)))
@@ -210,7 +224,8 @@ def test_goto_summary_errors_collisions_and_tolerance():
     assert sb.tables(sb.summarize(records))  # renders
 
 
-def test_first_move_summary_scores_the_carry_and_the_place_after_it():
+@pytest.mark.parametrize("scenario", sb.MOVE_SCENARIOS)
+def test_move_summary_scores_the_carry_and_the_place_after_it(scenario):
     def carry(ok=True):
         run = _run(truth=ok, failed=() if ok else ("box_held",), position_error_cm=2.0)
         run["truth"] |= {"yaw_error_deg": 1.0, "tolerance_cm": 6.0, "tolerance_deg": 4.0}
@@ -218,16 +233,16 @@ def test_first_move_summary_scores_the_carry_and_the_place_after_it():
         return run
 
     records = [
-        _record("first-move", 0, pickup=_run(), goto=carry(), place=_placed(2.0, 1.0)),
-        _record("first-move", 1, pickup=_run(), goto=carry(), place=_placed(12.0, 3.0, False)),
-        _record("first-move", 2, pickup=_run(), goto=carry(False), place=None),
+        _record(scenario, 0, pickup=_run(), goto=carry(), place=_placed(2.0, 1.0)),
+        _record(scenario, 1, pickup=_run(), goto=carry(), place=_placed(12.0, 3.0, False)),
+        _record(scenario, 2, pickup=_run(), goto=carry(False), place=None),
     ]
-    s = sb.summarize(records)["first-move"]["dr"]
+    s = sb.summarize(records)[scenario]["dr"]
     assert s["goto_with_box"]["runs"] == 3 and s["goto_with_box"]["dropped"] == 1
     assert s["place"]["runs"] == 2
     assert s["place"]["success"] == pytest.approx(0.5)
     assert s["place"]["position_error_cm"]["mean"] == pytest.approx(7.0)  # both came to rest
-    (table,) = sb.tables({"first-move": {"dr": s}})
+    (table,) = sb.tables({scenario: {"dr": s}})
     assert "place (on the floor)" in list(table.columns[0].cells)
 
 
