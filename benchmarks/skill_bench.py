@@ -456,6 +456,11 @@ def place_truth(ep: Episode, box: str, target: tuple[float, float, float], suppo
     sup = ep.support(box)
     size_z = next(b.size[2] for b in ep.instance.boxes if b.name == box)
     position = float(math.hypot(pos[0] - target[0], pos[1] - target[1]))
+    # The error along the robot's heading (> 0: beyond the target) and to its left.
+    heading = ep.base_pose()[2]
+    dx, dy = pos[0] - target[0], pos[1] - target[1]
+    along = dx * math.cos(heading) + dy * math.sin(heading)
+    across = -dx * math.sin(heading) + dy * math.cos(heading)
     height = float(abs(pos[2] - (support + size_z / 2)))
     tilt = ep.tilt(box)
     resting = sup.kind == "floor" and not sup.touched_by_robot and sup.on_platform == (support > 0)
@@ -468,6 +473,8 @@ def place_truth(ep: Episode, box: str, target: tuple[float, float, float], suppo
     }
     return _verdict(checks) | {
         "position_error_cm": 100 * position,
+        "along_error_cm": float(100 * along),
+        "across_error_cm": float(100 * across),
         "height_error_cm": 100 * height,
         "yaw_error_deg": math.degrees(_mod90(ep.box_yaw(box) - target[2])),
         "tilt_deg": math.degrees(tilt),
@@ -807,6 +814,8 @@ def _place_extra(runs: list[dict]) -> dict:
     return {
         "resting_upright": len(rest),
         "position_error_cm": _stats([t["position_error_cm"] for t in rest]),
+        # signed, along the robot's heading (< 0: short of the target); older records lack it
+        "along_error_cm": _stats([t.get("along_error_cm") for t in rest]),
         "yaw_error_deg": _stats([t["yaw_error_deg"] for t in rest]),
         "height_error_cm": _stats([t["height_error_cm"] for t in rest]),
     }

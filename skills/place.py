@@ -46,6 +46,7 @@ class PlaceConfig:
     release_gap: float = 0.005  # m above the support at release
     contact_lag: float = 0.01  # m the hands lag their height target once the box rests
     max_drop: float = 0.04  # m the box may fall when the hands cannot go low enough
+    max_hands_ahead: float = 0.06  # m of the hands' lead on the held box's centre heeded
     # N the feet's total load may fall below its level at the start of lowering before the
     # box counts as resting: the support takes the box's weight (~20-30 N) and any push
     # (traced: a box that hung lower than seen met the floor while the body came down, the
@@ -60,6 +61,13 @@ class PlaceConfig:
     # at 0.60 and 0.63 the knees still pressed on the box and it fell rising, at 0.66 it
     # set the box down, stood up and stepped back
     squat_height: float = 0.66
+    # m; the pelvis no higher than this in a floor hinge; the hands rise from the deep
+    # hinge's instead.  A box that slid down in the hands on the way up from the floor
+    # (26 cm below them) had the straight-legged G1 at 0.74 m, bent 88° over it; it
+    # drifted forwards and fell stepping as the hands let go (Hanoi seed 1015, move 4).
+    # At 0.70 m it set the box down and went on; squatting lower with less pitch (0.66 m,
+    # 0.9 rad) brought the knees into the box (skill bench floor-move, DR seed 0).
+    hinge_height_max: float = 0.70
     squat_time: float = 0.0  # s over which the pelvis goes down into a squat (0: the
     # controller's own ramp; a slower one is measured for Pickup only)
     descend_time: float = 4.0  # s to set the box down
@@ -119,6 +127,7 @@ class Place(ManipulationSkill):
         self.step_back_length = 0.0  # m; the step back, shortened by a stack behind
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
         self._sent: dict | None = None  # the hand targets sent on the last descend tick
+        self.hands_ahead = 0.0  # m the hand points are ahead of the held box's centre
         self._load: list[float] = []  # the feet's total load early in the lowering (N)
         self.released = False  # the hands have let go of the box (read by the executor)
 
@@ -178,7 +187,9 @@ class Place(ManipulationSkill):
         else:
             self.support = params.support_height or 0.0
         centre_height = self.support + self.size[2] / 2 + cfg.release_gap
-        offset = self._grip_offset(obs)
+        offsets = self._grip_offsets(obs)
+        offset = None if offsets is None else offsets[1]
+        self.hands_ahead = 0.0 if offsets is None else offsets[0]
         try:
             if offset is None:
                 self.posture = posture_for(centre_height, self._squat_body, float(self.size[2]))
@@ -194,7 +205,7 @@ class Place(ManipulationSkill):
             self.fail(f"target unreachable: {error}")
             return self.hold_directive(obs)
         if self.posture.hinged:
-            self.posture = full_hinge(self.posture, self.body)
+            self.posture = full_hinge(self.posture, self.body, cfg.hinge_height_max)
         centre, _ = self._target_in_base(obs)
         floor = self.posture.hinged
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
@@ -204,7 +215,7 @@ class Place(ManipulationSkill):
         # of the standoff, which on the floor is that margin short of the reach (measured,
         # pickup-floor bench: 3 of 20 places gave up 0.5-1.8 cm beyond the margin).
         margin = 0.0 if self.approach is not None else cfg.reach_margin
-        too_far = centre[0] > self.posture.reach_from_standing() - margin
+        too_far = centre[0] + self.hands_ahead > self.posture.reach_from_standing() - margin
         if abs(centre[1]) > cfg.lateral_slack or too_close or too_far:
             if self.approach is not None:
                 self.fail("target still out of the hands' range after an approach")
@@ -215,15 +226,26 @@ class Place(ManipulationSkill):
         self._enter("lower", obs)
         return self._phase_lower(obs)
 
-    def _grip_offset(self, obs: Observation) -> float | None:
-        """How far above the held box's centre the hands are (m), from a fresh detection.
+    def _grip_offsets(self, obs: Observation) -> tuple[float, float] | None:
+        """How far ahead of and above the held box's centre the hands are (m), from a
+        fresh detection.
 
-        The box slides in the hands on the way up from a pickup (traced: up to 10 cm);
-        placing by where it was gripped would drive it into the support."""
+        The box slides in the hands on the way up from a pickup (traced: up to 10 cm down,
+        4 cm back); placing by where it was gripped would drive it into the support, and
+        set it down short of the target, nearer the knees."""
         box = self._fresh_held(obs)
-        if box is None or set(obs.diagnostics.hands) != {"left", "right"}:
+        hands = obs.diagnostics.hands
+        if box is None or set(hands) != {"left", "right"}:
             return None
-        return obs.base_height + measured_hand_z(obs) - float(box.pos[2])
+        centre, _ = obs.box_in_base(self.params.box)
+        ahead = float(np.mean([hand[0] for hand in hands.values()]) - centre[0])
+        limit = self.config.max_hands_ahead
+        above = obs.base_height + measured_hand_z(obs) - float(box.pos[2])
+        return float(np.clip(ahead, -limit, limit)), above
+
+    def _for_hands(self, centre: np.ndarray) -> np.ndarray:
+        """Where the hands' centre goes for the box's centre to be at ``centre``."""
+        return replace_x(centre, float(centre[0]) + self.hands_ahead)
 
     def _seen_resting(self, obs: Observation) -> bool:
         """A fresh detection has the held box's bottom down on the support."""
@@ -263,6 +285,7 @@ class Place(ManipulationSkill):
     def _phase_lower(self, obs: Observation) -> Directive:
         cfg, posture = self.config, self.posture
         centre, yaw = self._target_in_base(obs)
+        centre = self._for_hands(centre)
         clear = posture.hand_z + cfg.clearance
         # The pelvis goes down; the box moves over the target with its bottom clear.
         hands = self._hands(centre, yaw, clear, self.grip.squeeze)
@@ -277,6 +300,7 @@ class Place(ManipulationSkill):
     def _phase_descend(self, obs: Observation) -> Directive:
         cfg, posture = self.config, self.posture
         centre, yaw = self._target_in_base(obs)
+        centre = self._for_hands(centre)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.descend_time))
         hand_z = posture.hand_z + cfg.clearance * (1 - alpha) - cfg.release_gap
         sent = self.servo.command(obs, self._hands(centre, yaw, hand_z, self.grip.squeeze))
@@ -335,7 +359,7 @@ class Place(ManipulationSkill):
         return self._posture(obs, self.posture, hands, servo=False)
 
     def _phase_rise(self, obs: Observation) -> Directive:
-        cfg, grip = self.config, self.grip
+        cfg = self.config
         settled = self.settledness.held(obs) >= FINISH_SETTLED
         risen = self._in_phase(obs) > cfg.rise_time
         if risen and (settled or self._in_phase(obs) > cfg.rise_time + cfg.rise_settle_max):
@@ -349,11 +373,18 @@ class Place(ManipulationSkill):
             )
             self._enter("step back", obs)
             return Directive(stand=True)
-        hands = squeeze_hands(
-            self.width, grip.carry_forward, grip.carry_height, -cfg.rise_hands_open
-        )
         return Directive(
-            stand=True, base_height=self.body.nominal_height, base_pitch=0.0, hands=hands
+            stand=True,
+            base_height=self.body.nominal_height,
+            base_pitch=0.0,
+            hands=self._open_hands_forward(),
+        )
+
+    def _open_hands_forward(self) -> dict:
+        """The empty hands forwards at chest height, outside the box's faces."""
+        grip = self.grip
+        return squeeze_hands(
+            self.width, grip.carry_forward, grip.carry_height, -self.config.rise_hands_open
         )
 
     def _phase_step_back(self, obs: Observation) -> Directive:
@@ -363,7 +394,14 @@ class Place(ManipulationSkill):
         if moved >= self.step_back_length or self._in_phase(obs) > timeout:
             self._enter("verify", obs)
             return Directive(stand=True)
-        return Directive(velocity=(-cfg.step_back_speed, 0.0, 0.0), stand=False)
+        # The hands stay forwards: let down, the arms' weight moved back and the pelvis
+        # forwards, and a knee swinging into the first step hit the box just set down
+        # (traced, skill bench floor-move seed 1: 14-31 N, then a fall stepping back).
+        return Directive(
+            velocity=(-cfg.step_back_speed, 0.0, 0.0),
+            stand=False,
+            hands=self._open_hands_forward(),
+        )
 
     def _phase_verify(self, obs: Observation) -> Directive:
         cfg, params = self.config, self.params
@@ -392,9 +430,9 @@ def measured_hand_z(obs: Observation) -> float:
     return float(np.mean([hand[2] for hand in obs.diagnostics.hands.values()]))
 
 
-def full_hinge(posture: Posture, body: BodyGeometry) -> Posture:
+def full_hinge(posture: Posture, body: BodyGeometry, max_height: float) -> Posture:
     """The deepest hip hinge's torso and arms, the pelvis as high as puts the hands where
-    ``posture`` does.
+    ``posture`` does, up to ``max_height`` (higher hands then rise from the deep hinge's).
 
     A shallower hinge is mostly squat: its knees come forwards, and a held box coming
     down in front of them caught the thighs and pushed the G1 over (traced: 37-98 N on
@@ -402,7 +440,7 @@ def full_hinge(posture: Posture, body: BodyGeometry) -> Posture:
     stay back."""
     deep = posture_for(body.hinge_height + body.hinge_hand_low, body)
     hands = posture.base_height + posture.hand_z
-    height = min(hands - deep.hand_z, body.nominal_height)
+    height = min(hands - deep.hand_z, body.nominal_height, max_height)
     return dataclasses.replace(deep, base_height=height, hand_z=hands - height)
 
 

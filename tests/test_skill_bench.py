@@ -43,6 +43,7 @@ def _placed(position: float, yaw: float, ok: bool = True) -> dict:
         truth=ok,
         failed=() if ok else ("position",),
         position_error_cm=position,
+        along_error_cm=-position,  # short of the target
         yaw_error_deg=yaw,
         height_error_cm=0.5,
         resting_upright=True,
@@ -242,6 +243,7 @@ def test_move_summary_scores_the_carry_and_the_place_after_it(scenario):
     assert s["place"]["runs"] == 2
     assert s["place"]["success"] == pytest.approx(0.5)
     assert s["place"]["position_error_cm"]["mean"] == pytest.approx(7.0)  # both came to rest
+    assert s["place"]["along_error_cm"]["mean"] == pytest.approx(-7.0)
     (table,) = sb.tables({scenario: {"dr": s}})
     assert "place (on the floor)" in list(table.columns[0].cells)
 

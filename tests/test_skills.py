@@ -19,7 +19,7 @@ from skills.body import G1_BODY
 from skills.goto import CROWD_MARGIN, GoTo, GoToConfig, GoToParams
 from skills.grip import GripConfig, LossDetector
 from skills.pickup import Pickup, PickupConfig, PickupParams
-from skills.place import Place, PlaceParams
+from skills.place import Place, PlaceConfig, PlaceParams
 from skills.reach import BoxGrasp, HandServo, ReachError, box_grasp, hand_targets, posture_for
 from skills.routing import escape, free_travel, plan_route, route_clearance, segment_distance
 from skills.standoff import (
@@ -487,16 +487,50 @@ def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
     assert place.posture.base_height + place.posture.hand_z == pytest.approx(expected)
 
 
+def test_place_sends_the_hands_as_far_beyond_the_target_as_they_lead_the_box():
+    # Seen 4 cm behind the hand points (it slid back in the grip), the box is set down with
+    # the hands 4 cm beyond the target, so that it lands on it, not short of it; a lead
+    # beyond max_hands_ahead counts as that much.
+    target = (0.36, 0.0, 0.0)
+    for box_x, lead in ((0.36, 0.04), (0.25, PlaceConfig().max_hands_ahead)):
+        held = BoxObservation("b1", np.array([box_x, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+        hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+        place = Place()
+        obs = _obs(boxes={"b1": held}, hands=hands)
+        place.start(obs, PlaceParams("b1", target))
+        directive = place.step(obs)
+        assert place.phase == "lower", place.status.reason
+        assert place.hands_ahead == pytest.approx(lead)
+        x = np.mean([hand[0] for hand in directive.hands.values()])
+        assert x == pytest.approx(min(target[0] + lead, place.posture.reach))
+
+
+def test_place_steps_back_with_the_empty_hands_held_forwards():
+    place = Place()
+    obs = _obs()
+    place.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
+    place.step_back_from, place.step_back_length = (0.0, 0.0), 0.3
+    place._enter("step back", obs)
+    directive = place.step(obs)
+    assert directive.velocity[0] < 0 and not directive.stand
+    assert directive.hands == place._open_hands_forward()
+    assert all(hand[0] >= place.grip.carry_forward for hand in directive.hands.values())
+
+
 def test_place_on_the_floor_hinges_fully_with_the_pelvis_raised_for_higher_hands():
     from skills.place import full_hinge
 
     shallow = posture_for(0.30)  # hands 0.30 m up: mostly a squat, knees forwards
     assert shallow.hinged and shallow.base_pitch < G1_BODY.hinge_pitch
-    full = full_hinge(shallow, G1_BODY)
+    full = full_hinge(shallow, G1_BODY, G1_BODY.nominal_height)
     assert full.base_pitch == pytest.approx(G1_BODY.hinge_pitch)
     assert full.shift == pytest.approx(G1_BODY.hinge_shift)  # the pelvis back, knees back
     assert full.base_height + full.hand_z == pytest.approx(0.30)  # the hands stay put
     assert full.base_height > G1_BODY.hinge_height  # straighter legs instead
+    capped = full_hinge(posture_for(0.36), G1_BODY, 0.70)  # the hands 0.36 m up
+    assert capped.base_height == pytest.approx(0.70)
+    assert capped.base_pitch == pytest.approx(G1_BODY.hinge_pitch)
+    assert capped.hand_z == pytest.approx(0.36 - 0.70)  # higher than the deep hinge's
 
 
 class DriftingRobot(KinematicRobot):
