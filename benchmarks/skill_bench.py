@@ -74,7 +74,8 @@ counted.  Metrics, per skill run:
   touches it) to the midpoint of the two foot frames, mean and max over the
   skill ticks in double support.
 * Place: the box's true resting position error (cm, planar, to the tower's
-  centre) and yaw error (degrees, mod 90°, to the tower's yaw).
+  centre), its signed component along the robot's heading (cm, < 0: short of
+  the target) and yaw error (degrees, mod 90°, to the tower's yaw).
 * GoTo: true arrival error (cm, planar, and degrees) of the pelvis against
   the target, time to the skill's end, and collisions: any contact between a
   robot geom (or the held box) and a box geom not held, checked after every
