@@ -187,7 +187,12 @@ class GoTo(Skill):
         x, y, _ = obs.base_pose
         inflation = self.inflation
         waypoints = self._route(obs)
-        leaving = self._stacks_left(obs)
+        # A target within fine-step range needs no way out of a stack first (traced, Hanoi
+        # seed 1012: Pickup's 2 cm approach at a stack 0.56 m from another tower's box
+        # counted as leaving that tower; the back-off and the route round took the knee
+        # into the stack, its top box fell off and the G1 fell stepping on it).
+        near = math.dist((x, y), self.target[:2]) < self.config.fine_radius
+        leaving = [] if near else self._stacks_left(obs)
         crowding = [] if leaving else self._stacks_crowding(obs)
         self.first_phase = "back off" if leaving or crowding else "waypoint"
         # The way out of the stacks the robot stands in, clear of any stack behind it

@@ -241,7 +241,10 @@ class Place(ManipulationSkill):
         ahead = float(np.mean([hand[0] for hand in hands.values()]) - centre[0])
         limit = self.config.max_hands_ahead
         above = obs.base_height + measured_hand_z(obs) - float(box.pos[2])
-        return float(np.clip(ahead, -limit, limit)), above
+        # Never drawn in for a box ahead of the hands (stack boxes hang so, about 6 cm):
+        # the withdraw then ended with the hands that much nearer, the hips tilted on
+        # past the hinge and the G1 went down (Hanoi seed 1017, move 1).
+        return float(np.clip(ahead, 0.0, limit)), above
 
     def _for_hands(self, centre: np.ndarray) -> np.ndarray:
         """Where the hands' centre goes for the box's centre to be at ``centre``."""

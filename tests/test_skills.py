@@ -265,6 +265,19 @@ def test_goto_from_a_standoff_does_not_step_back_first():
     assert goto.first_phase == "waypoint"
 
 
+def test_goto_a_few_cm_inside_another_stacks_margin_does_not_back_off():
+    # At a stack's standoff, 0.56 m from another tower's box (inside its inflated disc):
+    # a 2 cm correction away from that tower is fine steps, not a way out and round.
+    here, other = Obstacle("l1", 0.0, -0.40, 0.244), Obstacle("l3", -0.22, 0.52, 0.2)
+    robot = KinematicRobot(pose=(0.0, 0.0, -math.pi / 2), obstacles=[here, other])
+    goto = GoTo()
+    goto.start(robot.observe(), GoToParams((0.0, -0.02, -math.pi / 2)))
+    assert goto.first_phase == "waypoint"
+    far = GoTo()
+    far.start(robot.observe(), GoToParams((1.5, -0.5, 0.0)))  # leaving: still backs off
+    assert far.first_phase == "back off"
+
+
 def test_goto_walks_the_last_leg_to_a_stack_along_the_targets_heading():
     stack = Obstacle("l2", 2.0, 1.2, 0.22)
     target = standoff_pose((stack.x, stack.y), 0.0, 0.30, (0.0, 0.0))
@@ -490,9 +503,11 @@ def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
 def test_place_sends_the_hands_as_far_beyond_the_target_as_they_lead_the_box():
     # Seen 4 cm behind the hand points (it slid back in the grip), the box is set down with
     # the hands 4 cm beyond the target, so that it lands on it, not short of it; a lead
-    # beyond max_hands_ahead counts as that much.
+    # beyond max_hands_ahead counts as that much; a box ahead of the hands draws them
+    # no nearer.
     target = (0.36, 0.0, 0.0)
-    for box_x, lead in ((0.36, 0.04), (0.25, PlaceConfig().max_hands_ahead)):
+    cases = ((0.36, 0.04), (0.25, PlaceConfig().max_hands_ahead), (0.46, 0.0))
+    for box_x, lead in cases:
         held = BoxObservation("b1", np.array([box_x, 0.0, 0.85]), 0.0, np.full(3, 0.28))
         hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
         place = Place()
