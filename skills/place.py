@@ -187,9 +187,7 @@ class Place(ManipulationSkill):
         else:
             self.support = params.support_height or 0.0
         centre_height = self.support + self.size[2] / 2 + cfg.release_gap
-        offsets = self._grip_offsets(obs)
-        offset = None if offsets is None else offsets[1]
-        self.hands_ahead = 0.0 if offsets is None else offsets[0]
+        self.hands_ahead, offset = self._grip_offsets(obs) or (0.0, None)
         try:
             if offset is None:
                 self.posture = posture_for(centre_height, self._squat_body, float(self.size[2]))
