@@ -456,10 +456,10 @@ def place_truth(ep: Episode, box: str, target: tuple[float, float, float], suppo
     pos = ep.box_pos(box)
     sup = ep.support(box)
     size_z = next(b.size[2] for b in ep.instance.boxes if b.name == box)
-    position = float(math.hypot(pos[0] - target[0], pos[1] - target[1]))
+    dx, dy = pos[0] - target[0], pos[1] - target[1]
+    position = float(math.hypot(dx, dy))
     # The error along the robot's heading (> 0: beyond the target) and to its left.
     heading = ep.base_pose()[2]
-    dx, dy = pos[0] - target[0], pos[1] - target[1]
     along = dx * math.cos(heading) + dy * math.sin(heading)
     across = -dx * math.sin(heading) + dy * math.cos(heading)
     height = float(abs(pos[2] - (support + size_z / 2)))
@@ -656,12 +656,7 @@ def first_move_trial(trial: Trial, settings: Settings) -> dict:
 
 def floor_move_trial(trial: Trial, settings: Settings) -> dict:
     """Carry a large box from the floor at one tower to the floor at another."""
-    instance, name, draw = floor_carry_instance(trial, settings)
-    ep = Episode(instance)
-    box = instance.boxes[0].name
-    tower = instance.tower(name)
-    record: dict = {"draw": asdict(draw), "tower": name, "box_centre_height": draw.size[2] / 2}
-    return _place_after_carry(pickup_and_carry(ep, box, tower, record, True), ep, box, tower)
+    return _place_after_carry(*_floor_carry(trial, settings, to_place=True))
 
 
 def _place_after_carry(record: dict, ep: Episode, box: str, tower) -> dict:
@@ -688,11 +683,17 @@ def floor_carry_instance(trial: Trial, settings: Settings):
 
 def carry_floor_trial(trial: Trial, settings: Settings) -> dict:
     """Pick a Hanoi box up off the floor and carry it to another (empty) tower."""
+    return _floor_carry(trial, settings)[0]
+
+
+def _floor_carry(trial: Trial, settings: Settings, to_place: bool = False):
+    """Scenario 6's carry: its record, the episode, the box and the target tower."""
     instance, name, draw = floor_carry_instance(trial, settings)
     ep = Episode(instance)
     box = instance.boxes[0].name
+    tower = instance.tower(name)
     record: dict = {"draw": asdict(draw), "tower": name, "box_centre_height": draw.size[2] / 2}
-    return pickup_and_carry(ep, box, instance.tower(name), record)
+    return pickup_and_carry(ep, box, tower, record, to_place), ep, box, tower
 
 
 def pickup_and_carry(ep: Episode, box: str, tower, record: dict, to_place: bool = False) -> dict:
