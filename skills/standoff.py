@@ -44,22 +44,45 @@ def standoff_distance(
     return min(max(box_depth / 2 + body.toe_reach + clearance, low), high)
 
 
+Footprint = tuple[float, float, float, float, float]
+"""A box standing in a stack, seen from above: centre x, y (m), yaw (rad), edges x, y (m)."""
+
+
+def stack_extent(footprints, xy: tuple[float, float], heading: float) -> float:
+    """Depth of the box centred at ``xy`` whose near face is the stack's nearest face.
+
+    Approached along ``heading``, each footprint is projected onto it (turned boxes reach
+    further), and one standing off-centre towards the robot counts as that much deeper on
+    each side: the knees must clear the face that sticks out, not the one the hands hold
+    (traced, Hanoi seed 1015: a bottom box set down 12 cm short of its tower put the walk's
+    target, taken from the tower, with the toes at its face; a knee hit it and the G1 fell).
+    0.0 when there are no footprints.
+    """
+    c, s = math.cos(heading), math.sin(heading)
+    depth = 0.0
+    for x, y, yaw, size_x, size_y in footprints:
+        rel = yaw - heading
+        projected = abs(math.cos(rel)) * size_x + abs(math.sin(rel)) * size_y
+        ahead = c * (x - xy[0]) + s * (y - xy[1])  # how far beyond xy the box's centre is
+        depth = max(depth, projected - 2.0 * ahead)
+    return float(depth)
+
+
 def stack_depth(
     obs: Observation, xy: tuple[float, float], exclude: str | None = None, radius: float = 0.2
 ) -> float:
-    """Depth along the robot's heading of the deepest perceived box standing at ``xy``.
+    """:func:`stack_extent` along the robot's heading of the perceived boxes standing at ``xy``.
 
-    The stack's widest box, not the one handled, decides how close the knees may come:
-    a box's footprint, turned by its yaw relative to the heading, projected onto the heading.
-    ``exclude`` is the box being handled (or held); 0.0 when no other box is there.
+    The stack's widest (or most protruding) box, not the one handled, decides how close
+    the knees may come.  ``exclude`` is the box being handled (or held); 0.0 when no other
+    box is there.
     """
-    depth = 0.0
-    for name, box in obs.boxes.items():
-        if name == exclude or math.dist(box.pos[:2], xy) > radius:
-            continue
-        rel = box.yaw - obs.base_pose[2]
-        depth = max(depth, abs(math.cos(rel)) * box.size[0] + abs(math.sin(rel)) * box.size[1])
-    return float(depth)
+    footprints = [
+        (box.pos[0], box.pos[1], box.yaw, box.size[0], box.size[1])
+        for name, box in obs.boxes.items()
+        if name != exclude and math.dist(box.pos[:2], xy) <= radius
+    ]
+    return stack_extent(footprints, xy, obs.base_pose[2])
 
 
 def approach_yaw(
@@ -79,6 +102,7 @@ def standoff_pose(
     body: BodyGeometry = G1_BODY,
     floor: bool = False,
     placing: bool = False,
+    stack: tuple[Footprint, ...] = (),
 ) -> tuple[float, float, float]:
     """Where to stand (x, y, yaw) to pick from or place on the stack at ``tower_xy``.
 
@@ -86,7 +110,9 @@ def standoff_pose(
     what matters; a scalar means a cube), ``tower_yaw`` the stack's (or box's)
     yaw, ``robot_xy`` where the robot is now (it approaches from that side);
     ``floor``: the box to pick or place is on the floor (to pick it, the robot stops
-    :data:`FLOOR_ARRIVAL_MARGIN` short); ``placing``: it is set down.
+    :data:`FLOOR_ARRIVAL_MARGIN` short); ``placing``: it is set down; ``stack``: the
+    boxes standing there as perceived, so one that sticks out towards the robot is
+    kept clear of (:func:`stack_extent`).
 
     Example::
 
@@ -95,7 +121,8 @@ def standoff_pose(
     """
     yaw = approach_yaw(tower_xy, tower_yaw, robot_xy)
     depth = box_size if isinstance(box_size, int | float) else max(box_size[0], box_size[1])
-    distance = standoff_distance(float(depth), body, floor, placing)
+    depth = max(float(depth), stack_extent(stack, tower_xy, yaw))
+    distance = standoff_distance(depth, body, floor, placing)
     if floor and not placing:
         distance += FLOOR_ARRIVAL_MARGIN
     return (

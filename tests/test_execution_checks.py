@@ -91,6 +91,29 @@ def test_grounding_maps_actions_to_skills_and_params():
     assert pick.kind == "pickup" and pick.grasps == "b2"
 
 
+def test_walk_to_a_stack_keeps_clear_of_a_bottom_box_set_down_short_of_its_tower():
+    from skills.body import G1_BODY
+    from skills.standoff import TOE_CLEARANCE, standoff_pose
+
+    # b2 came to rest 12 cm short of l1 (towards the robot), b1 stands on it, turned 5 deg.
+    s = SymbolicState(["b1", "b2"], {"l1": ["b2", "b1"], "l2": []}, "origin", None, ["origin"])
+    boxes = {
+        "b1": BoxView("b1", (1.92, 0.0, 0.45), 0.09, (0.26, 0.26, 0.26)),
+        "b2": BoxView("b2", (1.88, 0.0, 0.15), 0.0, (0.30, 0.30, 0.30)),
+    }
+    locations = {"l1": (2.0, 0.0, 0.0), "l2": (0.0, 2.0, 0.0), "origin": (0.0, 0.0, 0.0)}
+    view = WorldView(0.0, s, (0.0, 0.0, 0.0), locations, boxes)
+    walk, unstack = A("locomotion", ("origin", "l1")), A("unstack", ("b1", "b2", "l1"))
+    call = ground(walk, view, [unstack], standoff_pose)
+    x, y, yaw = call.params["target"]
+    assert yaw == pytest.approx(0.09, abs=1e-3)  # square to the box the hands will take
+    toes_to_b2 = (1.88 - 0.15) - (x + G1_BODY.toe_reach)
+    assert toes_to_b2 == pytest.approx(TOE_CLEARANCE, abs=0.01)
+    # What the tower's mark alone gives: the toes at b2's face.
+    x_mark, _, _ = standoff_pose((2.0, 0.0), 0.0, 0.30, (0.0, 0.0))
+    assert (1.88 - 0.15) - (x_mark + G1_BODY.toe_reach) < 0.01
+
+
 def test_standoff_faces_the_stack():
     x, y, yaw = simple_standoff((2.0, 0.0), 0.0, (0.3, 0.3, 0.3), (0.0, 0.0))
     assert (x, y, yaw) == pytest.approx((1.6, 0.0, 0.0))

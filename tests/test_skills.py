@@ -26,6 +26,7 @@ from skills.standoff import (
     FLOOR_ARRIVAL_MARGIN,
     approach_yaw,
     stack_depth,
+    stack_extent,
     standoff_distance,
     standoff_pose,
 )
@@ -389,6 +390,16 @@ def test_stack_depth_projects_turned_boxes_and_skips_the_handled_one():
     obs = _obs(boxes={"b1": top, "b2": away, "b3": turned})
     assert stack_depth(obs, (1.0, 0.0), exclude="b1") == pytest.approx(0.3 * math.sqrt(2))
     assert stack_depth(obs, (3.0, 0.0)) == 0.0
+
+
+def test_stack_extent_grows_with_a_box_sticking_out_towards_the_robot():
+    centred = (1.0, 0.0, 0.0, 0.3, 0.3)
+    assert stack_extent([centred], (1.0, 0.0), 0.0) == pytest.approx(0.3)
+    short = (0.9, 0.0, 0.0, 0.3, 0.3)  # 10 cm nearer: its face is 10 cm nearer too
+    assert stack_extent([centred, short], (1.0, 0.0), 0.0) == pytest.approx(0.5)
+    beyond = (1.1, 0.0, 0.0, 0.3, 0.3)  # further away: the centred box decides
+    assert stack_extent([centred, beyond], (1.0, 0.0), 0.0) == pytest.approx(0.3)
+    assert stack_extent([], (1.0, 0.0), 0.0) == 0.0
 
 
 def test_place_on_the_floor_hinges_and_too_flat_a_box_is_unreachable():

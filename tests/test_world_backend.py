@@ -288,6 +288,21 @@ def test_every_tower_is_an_obstacle_even_with_its_stack_unseen_or_carried():
     assert (obstacles["l2"].x, obstacles["l2"].y) == (1.5, 0.0)
 
 
+def test_a_tower_disc_follows_boxes_set_down_off_the_mark_and_covers_them():
+    from hanoi_tamp.backends.session import stack_obstacles
+    from skills.base import BoxObservation
+
+    towers = {"l1": (0.0, 0.0, 0.0)}
+    bottom = BoxObservation("b2", np.array([-0.12, 0.0, 0.15]), 0.0, np.full(3, 0.30))
+    top = BoxObservation("b1", np.array([-0.08, 0.03, 0.45]), 0.0, np.full(3, 0.26))
+    (disc,) = stack_obstacles({"b2": bottom, "b1": top}, towers)
+    for box in (bottom, top):
+        reach = math.hypot(box.pos[0] - disc.x, box.pos[1] - disc.y) + math.hypot(*box.size[:2]) / 2
+        assert reach <= disc.radius + 1e-9
+    # the bottom box's far corner on the robot's side (-x) is inside; round the mark it was not
+    assert disc.x - disc.radius <= -0.12 - math.hypot(0.3, 0.3) / 2 + 1e-9
+
+
 def test_a_pull_on_a_named_body_is_applied_and_an_unknown_body_refused():
     backend = MujocoBackend(sample_instance(1))
     backend.reset()

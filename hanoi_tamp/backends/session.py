@@ -122,9 +122,15 @@ def stack_obstacles(
     towers: dict[str, tuple[float, float, float]],
     exclude: str | None = None,
 ) -> list[Obstacle]:
-    """One disc per tower (its widest perceived box, else :data:`UNSEEN_STACK_RADIUS`: what
-    is on it may be hidden) and per loose box, from perception."""
-    stacks: dict[str, float] = dict.fromkeys(towers, UNSEEN_STACK_RADIUS)
+    """One disc per tower and per loose box, from perception.
+
+    A tower's disc is centred on the boxes perceived on it and covers each of them (a box
+    set down off its mark moves the disc with it: traced, Hanoi seed 1014, a bottom box
+    11 cm off its tower left the top box's edge outside the disc drawn round the tower's
+    mark, and a walk past it took the box off with a wrist).  It is never smaller than
+    :data:`UNSEEN_STACK_RADIUS`, centred on the mark when nothing is seen there: what is on
+    it may be hidden."""
+    on_tower: dict[str, list[tuple[float, float, float]]] = {name: [] for name in towers}
     loose: list[Obstacle] = []
     for box in boxes.values():
         if box.name == exclude:
@@ -138,7 +144,16 @@ def stack_obstacles(
         if nearest is not None:
             name, (tx, ty, _) = nearest
             if math.hypot(tx - box.pos[0], ty - box.pos[1]) < TOWER_MATCH_RADIUS:
-                stacks[name] = max(stacks[name], radius)
+                on_tower[name].append((float(box.pos[0]), float(box.pos[1]), radius))
                 continue
         loose.append(Obstacle(box.name, float(box.pos[0]), float(box.pos[1]), radius))
-    return [Obstacle(n, towers[n][0], towers[n][1], r) for n, r in stacks.items()] + loose
+    discs = []
+    for name, seen in on_tower.items():
+        if not seen:
+            discs.append(Obstacle(name, towers[name][0], towers[name][1], UNSEEN_STACK_RADIUS))
+            continue
+        x = sum(b[0] for b in seen) / len(seen)
+        y = sum(b[1] for b in seen) / len(seen)
+        radius = max(math.hypot(bx - x, by - y) + r for bx, by, r in seen)
+        discs.append(Obstacle(name, x, y, max(radius, UNSEEN_STACK_RADIUS)))
+    return discs + loose

@@ -36,9 +36,10 @@ DEFAULT_BOX_SIZE = (0.30, 0.30, 0.30)  # m; stands in for a stack whose boxes ar
 Standoff = Callable[
     [tuple[float, float], float, tuple[float, float, float], tuple[float, float]], Pose2D
 ]
-"""``standoff(tower_xy, tower_yaw, box_size, robot_xy, floor=False, placing=False) -> (x, y,
-yaw)``; ``floor``: the box picked or placed there is on the floor; ``placing``: one is set
-down there."""
+"""``standoff(tower_xy, tower_yaw, box_size, robot_xy, floor=False, placing=False, stack=())
+-> (x, y, yaw)``; ``floor``: the box picked or placed there is on the floor; ``placing``: one
+is set down there; ``stack``: the perceived footprints ``(x, y, yaw, size_x, size_y)`` of the
+boxes standing there."""
 
 
 @dataclass(frozen=True)
@@ -73,10 +74,12 @@ def simple_standoff(
     robot_xy: tuple[float, float],
     floor: bool = False,
     placing: bool = False,
+    stack: tuple = (),
 ) -> Pose2D:
     """Stand ``0.25 m + half the box depth`` from the stack, facing it from the robot's side.
 
-    For the symbolic stand-in world; the physics path uses ``skills.standoff.standoff_pose``.
+    For the symbolic stand-in world, whose boxes stand exactly on each other (``stack`` is
+    not needed); the physics path uses ``skills.standoff.standoff_pose``.
     """
     dx, dy = tower_xy[0] - robot_xy[0], tower_xy[1] - robot_xy[1]
     yaw = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-6 else tower_yaw
@@ -108,6 +111,13 @@ def goto_target(
     if to not in view.state.towers:
         return (x, y, yaw)
     stack = list(view.state.towers[to])
+    # The stack as seen, not the tower's spot on the map, is what the robot walks up to: a
+    # box set down off its mark (by up to the Place tolerance and more) moves the standoff.
+    standing = [view.boxes[b] for b in stack if b in view.boxes and b != view.state.holding]
+    if standing:
+        top = standing[-1]
+        x, y, yaw = top.pos[0], top.pos[1], top.yaw
+    footprints = tuple((b.pos[0], b.pos[1], b.yaw, b.size[0], b.size[1]) for b in standing)
     following = _next_manipulation(next_actions)
     placing = following is not None and following.args[-1] == to and following.args[0] not in stack
     if placing:
@@ -116,9 +126,9 @@ def goto_target(
         stack.append(view.state.holding)
     # One box there (the one picked up, or the one set down): the hands work at the floor.
     floor = len(stack) == 1
-    pose = standoff(
-        (x, y), yaw, _widest(view, stack), view.robot_pose[:2], floor=floor, placing=placing
-    )
+    robot_xy = view.robot_pose[:2]
+    widest = _widest(view, stack)
+    pose = standoff((x, y), yaw, widest, robot_xy, floor=floor, placing=placing, stack=footprints)
     return tuple(pose)
 
 
