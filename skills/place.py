@@ -47,6 +47,13 @@ class PlaceConfig:
     contact_lag: float = 0.01  # m the hands lag their height target once the box rests
     max_drop: float = 0.04  # m the box may fall when the hands cannot go low enough
     max_hands_ahead: float = 0.06  # m of the hands' lead on the held box's centre heeded
+    # m a held box may hang ahead of the hand points and still be set down from where the
+    # hands are; one further ahead (gripped near its back face, out at arm's length, as
+    # mid-stack pickups leave it) is set down with the robot standing back by the rest, the
+    # hands that much short of the target (traced, Hanoi seeds 1010-1016: boxes held
+    # 10-15 cm further ahead than usual came to rest 11-15 cm beyond their floor targets,
+    # off their towers, and the walks to them later took the knees into them)
+    max_box_ahead: float = 0.06
     # N the feet's total load may fall below its level at the start of lowering before the
     # box counts as resting: the support takes the box's weight (~20-30 N) and any push
     # (traced: a box that hung lower than seen met the floor while the body came down, the
@@ -128,6 +135,7 @@ class Place(ManipulationSkill):
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
         self._sent: dict | None = None  # the hand targets sent on the last descend tick
         self.hands_ahead = 0.0  # m the hand points are ahead of the held box's centre
+        self.stand_back = 0.0  # m further back than the standoff, for a box held far ahead
         self._load: list[float] = []  # the feet's total load early in the lowering (N)
         self.released = False  # the hands have let go of the box (read by the executor)
 
@@ -187,7 +195,13 @@ class Place(ManipulationSkill):
         else:
             self.support = params.support_height or 0.0
         centre_height = self.support + self.size[2] / 2 + cfg.release_gap
-        self.hands_ahead, offset = self._grip_offsets(obs) or (0.0, None)
+        ahead, offset = self._grip_offsets(obs) or (0.0, None)
+        # Never drawn in for a box ahead of the hands by up to max_box_ahead (stack boxes
+        # hang so, about 6 cm): drawn in from where the robot stands, the withdraw ended
+        # with the hands that much nearer, the hips tilted on past the hinge and the G1
+        # went down (Hanoi seed 1017, move 1).  Beyond it, the robot stands back instead.
+        self.stand_back = max(0.0, -ahead - cfg.max_box_ahead)
+        self.hands_ahead = float(np.clip(ahead, 0.0, cfg.max_hands_ahead)) - self.stand_back
         try:
             if offset is None:
                 self.posture = posture_for(centre_height, self._squat_body, float(self.size[2]))
@@ -208,6 +222,7 @@ class Place(ManipulationSkill):
         floor = self.posture.hinged
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
         distance = standoff_distance(depth, self.body, floor=floor, placing=True)
+        distance += self.stand_back
         too_close = centre[0] < distance - cfg.forward_slack
         # After an approach, whatever the hands reach will do: it stops within its tolerance
         # of the standoff, which on the floor is that margin short of the reach (measured,
@@ -226,7 +241,7 @@ class Place(ManipulationSkill):
 
     def _grip_offsets(self, obs: Observation) -> tuple[float, float] | None:
         """How far ahead of and above the held box's centre the hands are (m), from a
-        fresh detection.
+        fresh detection (ahead < 0: the box is ahead of the hands).
 
         The box slides in the hands on the way up from a pickup (traced: up to 10 cm down,
         4 cm back); placing by where it was gripped would drive it into the support, and
@@ -237,12 +252,8 @@ class Place(ManipulationSkill):
             return None
         centre, _ = obs.box_in_base(self.params.box)
         ahead = float(np.mean([hand[0] for hand in hands.values()]) - centre[0])
-        limit = self.config.max_hands_ahead
         above = obs.base_height + measured_hand_z(obs) - float(box.pos[2])
-        # Never drawn in for a box ahead of the hands (stack boxes hang so, about 6 cm):
-        # the withdraw then ended with the hands that much nearer, the hips tilted on
-        # past the hinge and the G1 went down (Hanoi seed 1017, move 1).
-        return float(np.clip(ahead, 0.0, limit)), above
+        return ahead, above
 
     def _for_hands(self, centre: np.ndarray) -> np.ndarray:
         """Where the hands' centre goes for the box's centre to be at ``centre``."""

@@ -531,6 +531,29 @@ def test_place_sends_the_hands_as_far_beyond_the_target_as_they_lead_the_box():
         assert x == pytest.approx(min(target[0] + lead, place.posture.reach))
 
 
+def test_place_stands_back_for_a_box_held_far_ahead_of_the_hands():
+    # Gripped near its back face, the box's centre is 15 cm ahead of the hand points: 9 cm
+    # more than max_box_ahead.  Where the robot stands, the target is too close, so it
+    # steps back by those 9 cm; from there the hands go 9 cm short of the target.
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    held = BoxObservation("b1", np.array([0.55, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+    excess = 0.15 - PlaceConfig().max_box_ahead
+    place = Place()
+    place.start(_obs(boxes={"b1": held}, hands=hands), PlaceParams("b1", (0.40, 0.0, 0.0)))
+    place.step(_obs(boxes={"b1": held}, hands=hands))
+    assert place.phase == "approach"
+    assert place.stand_back == pytest.approx(excess)
+    standoff = standoff_distance(0.28, floor=True, placing=True)
+    assert place.approach.target[0] == pytest.approx(0.40 - standoff - excess)
+    far = 0.40 + excess  # the target, seen from where the robot stood back to
+    place = Place()
+    place.start(_obs(boxes={"b1": held}, hands=hands), PlaceParams("b1", (far, 0.0, 0.0)))
+    directive = place.step(_obs(boxes={"b1": held}, hands=hands))
+    assert place.phase == "lower", place.status.reason
+    x = np.mean([hand[0] for hand in directive.hands.values()])
+    assert x == pytest.approx(far - excess)
+
+
 def test_place_steps_back_with_the_empty_hands_held_forwards():
     place = Place()
     obs = _obs()
