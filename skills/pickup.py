@@ -75,6 +75,14 @@ class PickupConfig:
     # 8 of 8 DR trials picked and carried; at 0.66 m, where the hands grip the box 6 cm
     # above its centre, one DR carry of 8 dropped it)
     squat_height: float = 0.62
+    # rad of torso pitch with the hands as low as a squat takes them (0.14 m below the
+    # pelvis; BodyGeometry.max_reach_pitch is Place's).  At 0.40 the hands got 6 cm short
+    # of and 7 cm above a point 0.37 m ahead of the standing pelvis and 0.14 m below the
+    # squatting one (pelvis at 0.62 m, moved back 8 cm); at 0.6, 3 cm short and 4 cm
+    # above; at 0.8, on it (measured on the G1).  Short so, the hands closed on a
+    # mid-stack box's near half, and it was carried tilted (up to 43 deg) or far ahead
+    # (traced, Hanoi seeds 1014 and 1019: set down 11-15 cm off target, or tipped over)
+    low_reach_pitch: float = 0.8
     reach_time: float = 1.5  # s to bring the open hands level with the box's centre
     squeeze_time: float = 1.5  # s to close the hands and let the grip settle
     raise_time: float = 1.5  # s to raise the squeezed box off its support
@@ -205,6 +213,10 @@ class Pickup(ManipulationSkill):
         self.start_z = float(grasp.centre[2])
         self._enter("lower", obs)
         return self._phase_lower(obs)
+
+    @property
+    def _squat_body(self) -> BodyGeometry:
+        return replace(super()._squat_body, max_reach_pitch=self.config.low_reach_pitch)
 
     def _standoff(self, obs: Observation, grasp: BoxGrasp, floor: bool) -> float:
         """Pelvis-to-box distance to stand at: the stack's widest box keeps the knees off."""

@@ -383,6 +383,16 @@ def test_pickup_stands_off_the_widest_box_of_the_stack():
     assert standoff_distance(0.36) > standoff_distance(0.24) + 0.05
 
 
+def test_pickup_pitches_further_for_a_mid_stack_box_than_place_would():
+    # The middle of a stack: the box's centre below the squatting pelvis, where the hands
+    # reach it only pitched well forward (measured: 0.4 rad left them 6 cm short).
+    middle = BoxObservation("b1", np.array([0.36, 0.0, 0.48]), 0.0, np.full(3, 0.30))
+    bottom = BoxObservation("b3", np.array([0.36, 0.0, 0.17]), 0.0, np.full(3, 0.34))
+    pickup, _ = _pickup_until_lowering({"b1": middle, "b3": bottom})
+    assert pickup.posture.base_pitch == pytest.approx(PickupConfig().low_reach_pitch, abs=0.02)
+    assert pickup.posture.base_pitch > G1_BODY.max_reach_pitch + 0.3
+
+
 def test_stack_depth_projects_turned_boxes_and_skips_the_handled_one():
     turned = BoxObservation("b3", np.array([1.0, 0.0, 0.18]), math.pi / 4, np.full(3, 0.3))
     top = BoxObservation("b1", np.array([1.0, 0.02, 0.5]), 0.0, np.full(3, 0.5))
