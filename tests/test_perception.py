@@ -323,6 +323,19 @@ def test_held_box_is_out_of_the_towers_and_a_floating_one_is_unplaced():
     assert perceived.state.boxes == ["b2", "b3"]
 
 
+def test_a_box_level_with_a_stack_top_but_off_its_tower_rests_on_it():
+    # b2 remembered 0.33 m off the tower (a far view through a drifted heading), its bottom
+    # level with b3's top: on b3.  At stack height 0.6 m from anything it is unplaced.
+    x, y, _ = TOWERS["l1"]
+    boxes = {"b3": box("b3", x, y, 0.15), "b2": box("b2", x + 0.1, y + 0.315, 0.45)}
+    percept = Perception(NOISE_FREE, np.random.default_rng(0)).reset(truth_at(boxes=boxes))
+    assert symbolic_state_from_percept(percept).state.towers["l1"] == ["b3", "b2"]
+    boxes["b2"] = box("b2", x + 0.6, y, 0.45)
+    percept = Perception(NOISE_FREE, np.random.default_rng(0)).reset(truth_at(boxes=boxes))
+    with pytest.raises(PerceptionError, match="b2"):
+        symbolic_state_from_percept(percept)
+
+
 def test_size_order_is_by_footprint():
     x, y, _ = TOWERS["l1"]
     boxes = {  # names deliberately against size: "big" is the largest

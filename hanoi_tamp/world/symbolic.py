@@ -96,12 +96,18 @@ def symbolic_state_from_percept(
     allow_unplaced: bool = False,
     support_tol: float = 0.08,
     size_tie_tol: float = 0.01,
+    stacked_radius: float = 0.45,
 ) -> PerceivedState:
     """The symbolic state the planner starts from, given what the robot believes.
 
     ``holding`` names the box in the robot's hands (excluded from every tower).  Raises
     :class:`PerceptionError` for unseen boxes unless ``allow_unseen``, and for unplaced ones
-    unless ``allow_unplaced``; allowed ones are left out of the state and listed.
+    unless ``allow_unplaced``; allowed ones are left out of the state and listed.  A box
+    beyond ``tower_radius`` of a tower whose bottom is level with the top of the tower's
+    stack, within ``stacked_radius`` of its top box, rests on it: remembered from afar
+    through a drifted heading, a box is off by more than a tower's radius (traced, Hanoi
+    seed 1013: 0.1 rad of heading error put a stack's middle box, seen 2.4 m away, 0.33 m
+    off its tower; the episode, all seven moves made, ended there as unplaced).
     """
     known = list(dict.fromkeys([*percept.known_boxes, *percept.boxes]))
     if holding is not None and holding not in known:
@@ -162,9 +168,19 @@ def symbolic_state_from_percept(
             if xy_distance(name, free[stack[-1]].pos[:2]) <= tower_radius
             and abs(extent[name][0] - extent[stack[-1]][1]) <= support_tol
         ]
+        on_tower = [
+            tower
+            for tower, stack in towers.items()
+            if stack
+            and xy_distance(name, free[stack[-1]].pos[:2]) <= stacked_radius
+            and abs(extent[name][0] - extent[stack[-1]][1]) <= support_tol
+        ]
         if resting:
             spot = min(resting, key=lambda s: xy_distance(name, free[spot_stacks[s][-1]].pos[:2]))
             spot_stacks[spot].append(name)
+        elif on_tower:
+            tower = min(on_tower, key=lambda t: xy_distance(name, free[towers[t][-1]].pos[:2]))
+            towers[tower].append(name)
         else:
             unplaced.append(name)
     unplaced.sort(key=natural_key)
