@@ -191,7 +191,14 @@ class GoTo(Skill):
         # seed 1012: Pickup's 2 cm approach at a stack 0.56 m from another tower's box
         # counted as leaving that tower; the back-off and the route round took the knee
         # into the stack, its top box fell off and the G1 fell stepping on it).
-        near = math.dist((x, y), self.target[:2]) < self.config.fine_radius
+        # Not when the target faces away, though: a turn in place beside the stack just
+        # picked from is what the back-off is for (traced, Hanoi seed 1016 at 51d8640: the
+        # next tower's standoff 0.22 m away, facing back, the G1 turned 140 deg with the
+        # box at the stack's standoff and fell).
+        near = (
+            math.dist((x, y), self.target[:2]) < self.config.fine_radius
+            and abs(wrap_angle(self.target[2] - obs.base_pose[2])) < self.config.turn_first
+        )
         leaving = [] if near else self._stacks_left(obs)
         crowding = [] if leaving else self._stacks_crowding(obs)
         self.first_phase = "back off" if leaving or crowding else "waypoint"

@@ -75,6 +75,13 @@ class PlaceConfig:
     # At 0.70 m it set the box down and went on; squatting lower with less pitch (0.66 m,
     # 0.9 rad) brought the knees into the box (skill bench floor-move, DR seed 0).
     hinge_height_max: float = 0.70
+    # rad; the floor hinge's torso pitch no more than this (the body's deepest is 1.6).  The
+    # torso pitch the waist does not take, the pelvis does: with the box coming down, the
+    # waist unbent to 0 and the pelvis went on to the fall monitor's 1.45 rad, the G1
+    # standing balanced (traced, Hanoi seed 1015: torso 88 deg, pelvis 83 deg; at 51d8640
+    # seeds 1013 and 1015 ended so).  At 1.40 the pelvis stays below 1.45 with the waist
+    # straight.
+    hinge_pitch_max: float = 1.40
     squat_time: float = 0.0  # s over which the pelvis goes down into a squat (0: the
     # controller's own ramp; a slower one is measured for Pickup only)
     descend_time: float = 4.0  # s to set the box down
@@ -217,23 +224,29 @@ class Place(ManipulationSkill):
             self.fail(f"target unreachable: {error}")
             return self.hold_directive(obs)
         if self.posture.hinged:
-            self.posture = full_hinge(self.posture, self.body, cfg.hinge_height_max)
+            self.posture = full_hinge(
+                self.posture, self.body, cfg.hinge_height_max, cfg.hinge_pitch_max
+            )
         centre, _ = self._target_in_base(obs)
         floor = self.posture.hinged
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
         distance = standoff_distance(depth, self.body, floor=floor, placing=True)
-        distance += self.stand_back
-        too_close = centre[0] < distance - cfg.forward_slack
+        # Where the hands go, not the box, must be in their range; the robot stands so
+        # that they are at the standoff distance (traced, Hanoi seed 1011: a box 7 cm
+        # behind the hands had them 6 cm beyond a target already at the hinge's reach, and
+        # an approach to the box's standoff left it there, eight replans in a row).
+        hands_x = centre[0] + self.hands_ahead
+        too_close = hands_x < distance - cfg.forward_slack
         # After an approach, whatever the hands reach will do: it stops within its tolerance
         # of the standoff, which on the floor is that margin short of the reach (measured,
         # pickup-floor bench: 3 of 20 places gave up 0.5-1.8 cm beyond the margin).
         margin = 0.0 if self.approach is not None else cfg.reach_margin
-        too_far = centre[0] + self.hands_ahead > self.posture.reach_from_standing() - margin
+        too_far = hands_x > self.posture.reach_from_standing() - margin
         if abs(centre[1]) > cfg.lateral_slack or too_close or too_far:
             if self.approach is not None:
                 self.fail("target still out of the hands' range after an approach")
                 return self.hold_directive(obs)
-            self._start_approach(obs, distance)
+            self._start_approach(obs, distance - self.hands_ahead)
             return self.hold_directive(obs)
         self._load = []
         self._enter("lower", obs)
@@ -442,9 +455,12 @@ def measured_hand_z(obs: Observation) -> float:
     return float(np.mean([hand[2] for hand in obs.diagnostics.hands.values()]))
 
 
-def full_hinge(posture: Posture, body: BodyGeometry, max_height: float) -> Posture:
-    """The deepest hip hinge's torso and arms, the pelvis as high as puts the hands where
-    ``posture`` does, up to ``max_height`` (higher hands then rise from the deep hinge's).
+def full_hinge(
+    posture: Posture, body: BodyGeometry, max_height: float, max_pitch: float = math.inf
+) -> Posture:
+    """The deepest hip hinge's torso (pitched no more than ``max_pitch``) and arms, the
+    pelvis as high as puts the hands where ``posture`` does, up to ``max_height`` (higher
+    hands then rise from the deep hinge's).
 
     A shallower hinge is mostly squat: its knees come forwards, and a held box coming
     down in front of them caught the thighs and pushed the G1 over (traced: 37-98 N on
@@ -453,7 +469,8 @@ def full_hinge(posture: Posture, body: BodyGeometry, max_height: float) -> Postu
     deep = posture_for(body.hinge_height + body.hinge_hand_low, body)
     hands = posture.base_height + posture.hand_z
     height = min(hands - deep.hand_z, body.nominal_height, max_height)
-    return dataclasses.replace(deep, base_height=height, hand_z=hands - height)
+    pitch = min(deep.base_pitch, max_pitch)
+    return dataclasses.replace(deep, base_height=height, base_pitch=pitch, hand_z=hands - height)
 
 
 def replace_x(point: np.ndarray, x: float) -> np.ndarray:

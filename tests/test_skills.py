@@ -277,6 +277,10 @@ def test_goto_a_few_cm_inside_another_stacks_margin_does_not_back_off():
     far = GoTo()
     far.start(robot.observe(), GoToParams((1.5, -0.5, 0.0)))  # leaving: still backs off
     assert far.first_phase == "back off"
+    # Near, but facing away (the next tower behind): out of the stack before turning.
+    about = GoTo()
+    about.start(robot.observe(), GoToParams((0.0, 0.2, math.pi / 2)))
+    assert about.first_phase == "back off"
 
 
 def test_goto_walks_the_last_leg_to_a_stack_along_the_targets_heading():
@@ -541,6 +545,21 @@ def test_place_sends_the_hands_as_far_beyond_the_target_as_they_lead_the_box():
         assert x == pytest.approx(min(target[0] + lead, place.posture.reach))
 
 
+def test_place_steps_in_when_the_hands_must_go_beyond_a_target_at_their_reach():
+    # The box 6 cm behind the hand points (max_hands_ahead): the hands go 6 cm beyond the
+    # target, which at 0.43 m is past the hinge's reach; the robot steps in by the lead.
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    held = BoxObservation("b1", np.array([0.34, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+    place = Place()
+    obs = _obs(boxes={"b1": held}, hands=hands)
+    place.start(obs, PlaceParams("b1", (0.43, 0.0, 0.0)))
+    place.step(obs)
+    assert place.phase == "approach"
+    lead = PlaceConfig().max_hands_ahead
+    standoff = standoff_distance(0.28, floor=True, placing=True)
+    assert place.approach.target[0] == pytest.approx(0.43 - standoff + lead)
+
+
 def test_place_stands_back_for_a_box_held_far_ahead_of_the_hands():
     # Gripped near its back face, the box's centre is 15 cm ahead of the hand points: 9 cm
     # more than max_box_ahead.  Where the robot stands, the target is too close, so it
@@ -590,6 +609,15 @@ def test_place_on_the_floor_hinges_fully_with_the_pelvis_raised_for_higher_hands
     assert capped.base_height == pytest.approx(0.70)
     assert capped.base_pitch == pytest.approx(G1_BODY.hinge_pitch)
     assert capped.hand_z == pytest.approx(0.36 - 0.70)  # higher than the deep hinge's
+    flatter = full_hinge(posture_for(0.30), G1_BODY, 0.70, max_pitch=1.4)
+    assert flatter.base_pitch == pytest.approx(1.4)
+    assert flatter.base_height + flatter.hand_z == pytest.approx(0.30)
+    place = Place()
+    held = BoxObservation("b1", np.array([0.4, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+    place.start(_obs(boxes={"b1": held}), PlaceParams("b1", (0.4, 0.0, 0.0)))
+    place.step(_obs(boxes={"b1": held}))
+    assert place.posture.hinged
+    assert place.posture.base_pitch == pytest.approx(place.config.hinge_pitch_max)
 
 
 class DriftingRobot(KinematicRobot):
