@@ -20,6 +20,11 @@ from skills.body import G1_BODY, BodyGeometry
 from skills.grip import GripConfig, squeeze_hands
 
 GRIP_TOP_MARGIN = 0.07  # m; hands gripping higher than the centre stay this far below the top
+# m from the pelvis a hand target may be: the controller refuses any beyond 0.85 m
+# (``DirectiveLimits.hand_reach``).  In the floor hinge with the pelvis raised, the height
+# servo's offset took one to 0.86 m, the refused Pickup left the G1 bent over with the
+# box, and it fell (Hanoi DR seed 1013 at 057c112).
+HAND_TARGET_REACH = 0.84
 GRIP_ABOVE_CENTRE = 0.06  # m above a low box's centre the hands grip it (see posture_for)
 
 
@@ -176,5 +181,18 @@ class HandServo:
                 self.offset[side] = np.clip(
                     self.offset[side] + self.gain * error * dt, -self.limit, self.limit
                 )
-            out[side] = tuple(float(v) for v in np.asarray(target) + self.offset[side])
+            out[side] = within_reach(np.asarray(target) + self.offset[side])
         return out
+
+
+def within_reach(target: np.ndarray, reach: float = HAND_TARGET_REACH) -> tuple:
+    """``target`` (base frame) no further than ``reach`` from the pelvis: raised, where it
+    is below and beyond (the arms go no lower there anyway), else drawn in."""
+    x, y, z = (float(v) for v in target)
+    if x * x + y * y + z * z <= reach * reach:
+        return (x, y, z)
+    level = reach * reach - x * x - y * y
+    if z < 0.0 and level > 0.0:
+        return (x, y, -math.sqrt(level))
+    scale = reach / math.sqrt(x * x + y * y + z * z)
+    return (x * scale, y * scale, z * scale)

@@ -406,6 +406,22 @@ def test_stack_depth_projects_turned_boxes_and_skips_the_handled_one():
     assert stack_depth(obs, (3.0, 0.0)) == 0.0
 
 
+def test_hand_targets_stay_within_what_the_controller_takes():
+    from skills.reach import HAND_TARGET_REACH, HandServo, within_reach
+    from wbc.directive import DirectiveLimits
+
+    assert DirectiveLimits().hand_reach > HAND_TARGET_REACH
+    low = within_reach(np.array([0.58, 0.15, -0.62]))  # a hinge's hands, servo offset added
+    assert np.linalg.norm(low) == pytest.approx(HAND_TARGET_REACH)
+    assert low[:2] == (0.58, 0.15) and low[2] > -0.62  # raised, not drawn in
+    assert within_reach(np.array([0.4, 0.1, -0.3])) == (0.4, 0.1, -0.3)
+    assert np.linalg.norm(within_reach(np.array([0.9, 0.0, 0.2]))) == pytest.approx(0.84)
+    servo = HandServo()
+    hands = {"left": np.array([0.58, 0.15, -0.62]), "right": np.array([0.58, -0.15, -0.62])}
+    sent = servo.command(_obs(hands=hands), {s: tuple(v) for s, v in hands.items()})
+    assert all(np.linalg.norm(t) <= HAND_TARGET_REACH + 1e-9 for t in sent.values())
+
+
 def test_stack_extent_grows_with_a_box_sticking_out_towards_the_robot():
     centred = (1.0, 0.0, 0.0, 0.3, 0.3)
     assert stack_extent([centred], (1.0, 0.0), 0.0) == pytest.approx(0.3)
