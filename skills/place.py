@@ -45,7 +45,10 @@ class PlaceConfig:
     clearance: float = 0.08  # m between the box's bottom and the support while moving over
     release_gap: float = 0.005  # m above the support at release
     contact_lag: float = 0.01  # m the hands lag their height target once the box rests
-    max_drop: float = 0.04  # m the box may fall when the hands cannot go low enough
+    # m the box may fall when the hands cannot go low enough (at 0.04, a box gripped 1 cm
+    # below its centre needed 5 cm: Place gave up "below the hands' reach" eight replans
+    # in a row, Hanoi DR seed 1019 at 057c112)
+    max_drop: float = 0.08
     max_hands_ahead: float = 0.06  # m of the hands' lead on the held box's centre heeded
     # m a held box may hang ahead of the hand points and still be set down from where the
     # hands are; one further ahead (gripped near its back face, out at arm's length, as

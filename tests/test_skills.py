@@ -541,6 +541,20 @@ def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
     assert place.posture.base_height + place.posture.hand_z == pytest.approx(expected)
 
 
+def test_place_drops_a_box_gripped_below_its_centre_the_last_few_cm():
+    # Gripped 2 cm below its centre, a 0.24 m box on the floor would need the hands at
+    # 0.105 m, below their lowest (0.17 m): it is let go from there, 6.5 cm up.
+    held = BoxObservation("b1", np.array([0.4, 0.0, 0.97]), 0.0, np.full(3, 0.24))
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    obs = _obs(boxes={"b1": held}, hands=hands)  # hands at 0.95 m
+    place = Place()
+    place.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
+    place.step(obs)
+    assert place.status.status is SkillStatus.RUNNING, place.status.reason
+    lowest = G1_BODY.hinge_height + G1_BODY.hinge_hand_low
+    assert place.posture.base_height + place.posture.hand_z == pytest.approx(lowest)
+
+
 def test_place_sends_the_hands_as_far_beyond_the_target_as_they_lead_the_box():
     # Seen 4 cm behind the hand points (it slid back in the grip), the box is set down with
     # the hands 4 cm beyond the target, so that it lands on it, not short of it; a lead
