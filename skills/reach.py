@@ -154,7 +154,8 @@ class HandServo:
     Holding a box, the hands sit a few cm off their height targets (the load and the
     arm servos' compliance); the skill corrects the targets it sends by the integral
     of the measured error.  Sideways is left alone (there the gap is the squeeze),
-    and so is forward (a hand short of its target would push the box away).
+    and so is forward (a hand short of its target would push the box away).  What it sends
+    is kept within the controller's reach (:func:`within_reach`).
     """
 
     def __init__(self, gain: float = 1.5, limit: float = 0.08, band: float = 0.03):
