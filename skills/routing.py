@@ -1,10 +1,12 @@
 """Object-aware routes on the floor: waypoints that keep a clearance from every known stack.
 
 Stacks are discs (:class:`~skills.base.Obstacle`) inflated by the robot's
-footprint and a clearance.  A straight segment that crosses an inflated disc
-gets a detour waypoint beside the disc, on the side the segment passes; this is
-repeated on the new segments up to a small depth.  The towers of Humanoid Hanoi
-stand at least 0.9 m apart, so one or two detours are all a route ever needs.
+footprint and a clearance.  A straight walk that crosses no inflated disc is the
+route; otherwise it is the cheapest path through points on rings round the stacks,
+where walking inside an inflated disc costs by how deep and how long, each leg
+costs a turn, and no leg comes within :data:`HARD_GAP` of a stack.  Humanoid Hanoi's
+towers stand 0.9 m apart and more, less than two inflated radii of a carrying robot:
+the cost, not a hard rule, decides how close to pass there.
 """
 
 from __future__ import annotations
@@ -13,15 +15,13 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from skills.base import Obstacle
 
 Point = tuple[float, float]
-DETOUR_MARGIN = 0.10  # m beyond the inflated radius, so the detour point itself is clear
 ENDPOINT_SLACK = 0.02  # m a segment may pass nearer a stack than its end inside the disc
-DETOUR_RINGS = 4  # rings of candidate detour points around a blocking stack
-DETOUR_RING_STEP = 0.15  # m between them
-MAX_DEPTH = 3
 
 
 def segment_distance(a: Point, b: Point, c: Point) -> tuple[float, np.ndarray]:
@@ -59,53 +59,113 @@ def first_blocking(
 
 
 def plan_route(
-    start: Point, goal: Point, obstacles: Sequence[Obstacle], inflation: float, depth: int = 0
+    start: Point, goal: Point, obstacles: Sequence[Obstacle], inflation: float
 ) -> list[Point]:
-    """Waypoints after ``start`` ending at ``goal`` that clear every inflated disc."""
-    blocker = first_blocking(start, goal, obstacles, inflation)
-    if blocker is None or depth >= MAX_DEPTH:
+    """Waypoints after ``start`` ending at ``goal`` that keep clear of every stack.
+
+    A straight walk that crosses no inflated disc is taken as it is.  Otherwise the
+    route is the cheapest path through a graph of points on rings round the stacks
+    (:func:`route_graph`): each leg costs its length, what it spends inside inflated
+    discs (:data:`DEFICIT_WEIGHT`) and a turn (:data:`TURN_COST`).  Where the towers
+    stand closer than two inflated radii no route can keep the full clearance, and the
+    cheapest one keeps as much as there is (traced, Hanoi DR seed 1012: carrying, the
+    inflated discs of all three towers overlapped, the recursive detours of the old
+    planner went back and forth between them and a knee hit the middle stack's box)."""
+    if not obstacles or first_blocking(start, goal, obstacles, inflation) is None:
         return [goal]
-    via = detour(start, goal, blocker, obstacles, inflation)
-    return plan_route(start, via, obstacles, inflation, depth + 1) + plan_route(
-        via, goal, obstacles, inflation, depth + 1
-    )
+    nodes = route_graph(start, goal, obstacles, inflation)
+    costs = leg_costs(nodes, obstacles, inflation, floor_gaps(start, goal, obstacles))
+    path = cheapest_path(costs)
+    if path is None:  # hemmed in everywhere: walk straight and let the skill fail with a reason
+        return [goal]
+    waypoints = [(float(nodes[i][0]), float(nodes[i][1])) for i in path[1:-1]]
+    return [*waypoints, goal]
 
 
-def detour(
-    start: Point, goal: Point, blocker: Obstacle, obstacles: Sequence[Obstacle], inflation: float
-) -> Point:
-    """The shortest way point around ``blocker`` from which both legs are clear.
+# Route graph: nodes on rings round each stack, at these gaps beyond the inflated radius
+# (m; the negative ones for towers too close for the full clearance) and this many angles.
+RING_GAPS = (-0.20, -0.10, 0.03, 0.12, 0.25)
+RING_ANGLES = 24
+DEFICIT_WEIGHT = 20.0  # cost per metre walked a whole inflation inside a disc, in metres
+TURN_COST = 1.0  # m-equivalent of each leg: the turn in place at its start (about 5 s)
+HARD_GAP = 0.25  # m from a stack's disc the pelvis never comes (knees and feet reach 0.2 m)
+HARD_GAP_SLACK = 0.02  # m nearer than a route end is to its own stack, allowed on the way
 
-    Candidates lie on rings around the blocker, every 10°; a start just outside the
-    inflated disc needs a point well beyond it (a chord between two points on the disc's
-    rim cuts through it: traced, Hanoi, a G1 0.72 m from a stack walked into it)."""
-    for ring in range(DETOUR_RINGS):
-        radius = blocker.radius + inflation + DETOUR_MARGIN + ring * DETOUR_RING_STEP
-        ring_points = [
-            (
-                blocker.x + radius * math.cos(k * math.pi / 18),
-                blocker.y + radius * math.sin(k * math.pi / 18),
-            )
-            for k in range(36)
-        ]
-        clear = [
-            via
-            for via in ring_points
-            if not first_blocking(start, via, obstacles, inflation)
-            and not first_blocking(via, goal, obstacles, inflation)
-        ]
-        if clear:
-            return min(clear, key=lambda via: math.dist(start, via) + math.dist(via, goal))
-    # Nothing clear (stacks packed close): pass the blocker on the side the segment is on.
-    centre = np.array([blocker.x, blocker.y])
-    _, closest = segment_distance(start, goal, (blocker.x, blocker.y))
-    away = closest - centre
-    if np.linalg.norm(away) < 1e-6:  # the segment runs through the centre: pass on its left
-        direction = np.asarray(goal, float) - np.asarray(start, float)
-        away = np.array([-direction[1], direction[0]])
-    away /= np.linalg.norm(away)
-    point = centre + away * (blocker.radius + inflation + DETOUR_MARGIN)
-    return (float(point[0]), float(point[1]))
+
+def route_graph(
+    start: Point, goal: Point, obstacles: Sequence[Obstacle], inflation: float
+) -> np.ndarray:
+    """Node positions (n, 2): the start, the goal, then ring points round every stack."""
+    angles = np.arange(RING_ANGLES) * (2 * math.pi / RING_ANGLES)
+    unit = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    rings = [
+        np.array([o.x, o.y]) + (o.radius + inflation + gap) * unit
+        for o in obstacles
+        for gap in RING_GAPS
+        if o.radius + inflation + gap > 0.0
+    ]
+    return np.vstack([np.array([start, goal], float), *rings])
+
+
+def floor_gaps(start: Point, goal: Point, obstacles: Sequence[Obstacle]) -> np.ndarray:
+    """Per stack, the nearest its disc's edge may be: :data:`HARD_GAP`, or less for a stack a
+    route end stands nearer (the one the robot leaves or walks up to)."""
+    ends = np.array([start, goal], float)
+    centres = np.array([[o.x, o.y] for o in obstacles])
+    radii = np.array([o.radius for o in obstacles])
+    end_gaps = np.linalg.norm(ends[:, None, :] - centres[None], axis=2) - radii
+    return np.minimum(HARD_GAP, end_gaps.min(axis=0) - HARD_GAP_SLACK)
+
+
+def leg_costs(
+    nodes: np.ndarray, obstacles: Sequence[Obstacle], inflation: float, floors: np.ndarray
+) -> np.ndarray:
+    """(n, n) cost of walking straight between each pair of nodes; inf where a leg comes
+    nearer a stack than its floor gap.  Exact for discs: nearest approach and the integral
+    of the depth inside each inflated disc, in closed form."""
+    centres = np.array([[o.x, o.y] for o in obstacles])
+    radii = np.array([o.radius for o in obstacles])
+    delta = nodes[None, :, :] - nodes[:, None, :]  # leg i -> j
+    lengths = np.linalg.norm(delta, axis=2)
+    unit = delta / np.maximum(lengths, 1e-9)[..., None]
+    to_centre = centres[None, None, :, :] - nodes[:, None, None, :]  # (n, n, m, 2)
+    along = np.einsum("ijmk,ijk->ijm", to_centre, unit)
+    miss = np.abs(to_centre[..., 0] * unit[..., None, 1] - to_centre[..., 1] * unit[..., None, 0])
+    # Nearest approach of each leg to each centre.
+    nearest_along = np.clip(along, 0.0, lengths[..., None])
+    nearest = np.hypot(miss, along - nearest_along)
+    blocked = (nearest - radii < floors).any(axis=-1)
+    # Depth inside the inflated disc, integrated along the leg: the leg runs from
+    # s = -along to s = length - along about the foot of the perpendicular.
+    reach = radii + inflation
+    half_chord = np.sqrt(np.clip(reach**2 - miss**2, 0.0, None))
+    lo = np.maximum(-along, -half_chord)
+    hi = np.minimum(lengths[..., None] - along, half_chord)
+    inside = np.clip(hi - lo, 0.0, None)
+    depth = reach * inside - (_distance_integral(hi, miss) - _distance_integral(lo, miss))
+    depth = np.where(inside > 0.0, depth, 0.0).sum(axis=-1)
+    costs = lengths + DEFICIT_WEIGHT * depth / inflation + TURN_COST
+    costs[blocked] = np.inf
+    np.fill_diagonal(costs, np.inf)
+    return costs
+
+
+def _distance_integral(s: np.ndarray, miss: np.ndarray) -> np.ndarray:
+    """An antiderivative of sqrt(miss² + s²) in s."""
+    root = np.sqrt(miss**2 + s**2)
+    return 0.5 * (s * root + miss**2 * np.arcsinh(s / np.maximum(miss, 1e-9)))
+
+
+def cheapest_path(costs: np.ndarray, source: int = 0, target: int = 1) -> list[int] | None:
+    """Node indices of the cheapest path from ``source`` to ``target`` (Dijkstra), or None."""
+    finite = np.where(np.isfinite(costs), costs, 0.0)
+    _, previous = dijkstra(csr_matrix(finite), indices=source, return_predecessors=True)
+    if previous[target] < 0:
+        return None
+    path = [target]
+    while path[-1] != source:
+        path.append(int(previous[path[-1]]))
+    return path[::-1]
 
 
 def route_clearance(

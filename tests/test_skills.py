@@ -21,7 +21,14 @@ from skills.grip import GripConfig, LossDetector
 from skills.pickup import Pickup, PickupConfig, PickupParams
 from skills.place import Place, PlaceConfig, PlaceParams
 from skills.reach import BoxGrasp, HandServo, ReachError, box_grasp, hand_targets, posture_for
-from skills.routing import escape, free_travel, plan_route, route_clearance, segment_distance
+from skills.routing import (
+    HARD_GAP,
+    escape,
+    free_travel,
+    plan_route,
+    route_clearance,
+    segment_distance,
+)
 from skills.standoff import (
     FLOOR_ARRIVAL_MARGIN,
     approach_yaw,
@@ -102,6 +109,24 @@ def test_route_to_a_standoff_inside_another_stacks_disc_goes_around_that_stack()
     points = [start, *route]
     nearest = min(segment_distance(p, q, (l1.x, l1.y))[0] for p, q in zip(points, points[1:]))
     assert nearest >= math.dist(goal, (l1.x, l1.y)) - 0.03
+
+
+def test_route_between_crowded_towers_keeps_off_every_stack():
+    # Traced (Hanoi DR seed 1012): carrying from l1's standoff to l2's, with l3 between
+    # them and all three inflated discs overlapping, the old detours ran through l1 and
+    # past l3 at 0.33 m, where a knee hit its box.
+    l1, l2, l3 = (
+        Obstacle("l1", 1.84, -0.05, 0.25),
+        Obstacle("l2", 0.918, 1.556, 0.25),
+        Obstacle("l3", 1.604, 0.839, 0.25),
+    )
+    start, goal = (1.869, 0.384), (1.276, 1.339)
+    route = plan_route(start, goal, [l1, l2, l3], inflation=0.77)
+    assert route[-1] == goal
+    assert route_clearance(start, route, [l3]) >= HARD_GAP
+    for end, stack in ((start, l1), (goal, l2)):
+        edge = math.dist(end, (stack.x, stack.y)) - stack.radius
+        assert route_clearance(start, route, [stack]) >= edge - 0.03
 
 
 def test_route_is_straight_when_nothing_is_in_the_way():
