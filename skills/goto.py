@@ -19,11 +19,12 @@ chest height, lower speeds, and a failure as soon as the hands lose the box.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from skills.base import Observation, Skill, wrap_angle, wrap_quarter
+from skills.base import Observation, Obstacle, Skill, wrap_angle, wrap_quarter
 from skills.body import G1_BODY, BodyGeometry
 from skills.grip import (
     GripConfig,
@@ -116,6 +117,7 @@ APPROACH_CONFIG = GoToConfig(tolerance_pos=0.03)
 # m kept between the pelvis and any other stack's disc while stepping out of a stack (the
 # feet reach 0.13 m ahead of the pelvis, 0.06 m behind and about 0.15 m to the side)
 BACK_OFF_KEEP = 0.20
+BACK_OFF_TIME = 8.0  # s; a back-off ends by then, out or not
 ESCAPE_MARGIN = 0.10  # m beyond a stack's inflated disc the back-off ends (then the
 # route planner counts the disc as in the way, not as being left)
 # m beyond a stack's disc within which the pelvis crowds it (a standoff is 0.09-0.16 m
@@ -186,7 +188,7 @@ class GoTo(Skill):
         self._last_command_time = obs.time
         x, y, _ = obs.base_pose
         inflation = self.inflation
-        waypoints = self._route(obs)
+        waypoints = self.route(obs.base_pose, obs.obstacles)
         # A target within fine-step range needs no way out of a stack first (traced, Hanoi
         # seed 1012: Pickup's 2 cm approach at a stack 0.56 m from another tower's box
         # counted as leaving that tower; the back-off and the route round took the knee
@@ -199,7 +201,7 @@ class GoTo(Skill):
             math.dist((x, y), self.target[:2]) < self.config.fine_radius
             and abs(wrap_angle(self.target[2] - obs.base_pose[2])) < self.config.turn_first
         )
-        leaving = [] if near else self._stacks_left(obs)
+        leaving = [] if near else self.stacks_left(obs.base_pose, obs.obstacles)
         crowding = [] if leaving else self._stacks_crowding(obs)
         self.first_phase = "back off" if leaving or crowding else "waypoint"
         # The way out of the stacks the robot stands in, clear of any stack behind it
@@ -230,43 +232,44 @@ class GoTo(Skill):
         """How far from a stack's disc the pelvis keeps: the robot's footprint and clearance."""
         return self.footprint + self.config.clearance
 
-    def _stacks_left(self, obs: Observation) -> list:
-        """The stacks whose inflated discs hold the robot and that the target is beyond."""
-        x, y, _ = obs.base_pose
+    def stacks_left(self, pose: Pose, obstacles: Sequence[Obstacle]) -> list[Obstacle]:
+        """The stacks whose inflated discs hold the robot at ``pose`` and that the target
+        is beyond (it backs out of them first)."""
+        x, y, _ = pose
         margin = self.inflation
         return [
             o
-            for o in obs.obstacles
+            for o in obstacles
             if math.dist((x, y), (o.x, o.y)) < o.radius + margin
             and math.dist(self.target[:2], (o.x, o.y)) > math.dist((x, y), (o.x, o.y))
         ]
 
-    def _route(self, obs: Observation) -> list[tuple[float, float]]:
-        """Waypoints from where the robot is to the target, through its lead-in if it has one."""
-        here = tuple(obs.base_pose[:2])
-        self._lead_point = self._lead_in(obs)
+    def route(self, pose: Pose, obstacles: Sequence[Obstacle]) -> list[tuple[float, float]]:
+        """Waypoints from ``pose`` to the target, through its lead-in if it has one."""
+        here = tuple(pose[:2])
+        self._lead_point = self._lead_in(pose, obstacles)
         if self._lead_point is None:
-            return plan_route(here, self.target[:2], obs.obstacles, self.inflation)
-        route = plan_route(here, self._lead_point, obs.obstacles, self.inflation)
+            return plan_route(here, self.target[:2], obstacles, self.inflation)
+        route = plan_route(here, self._lead_point, obstacles, self.inflation)
         return [*route, self.target[:2]]
 
-    def _lead_in(self, obs: Observation) -> tuple[float, float] | None:
+    def _lead_in(self, pose: Pose, obstacles: Sequence[Obstacle]) -> tuple[float, float] | None:
         """The point ``lead_in`` behind a target at a stack, unless the robot is near the
         target, already behind it on its line, or the point is crowded by another stack."""
         lead = self.config.lead_in
-        x, y, _ = obs.base_pose
+        x, y, _ = pose
         tx, ty, tyaw = self.target
         c, s = math.cos(tyaw), math.sin(tyaw)
         along, across = c * (x - tx) + s * (y - ty), -s * (x - tx) + c * (y - ty)
         at_stack = any(
-            math.dist((tx, ty), (o.x, o.y)) < o.radius + self.inflation for o in obs.obstacles
+            math.dist((tx, ty), (o.x, o.y)) < o.radius + self.inflation for o in obstacles
         )
         if lead <= 0.0 or not at_stack or math.hypot(along, across) < self.config.lead_in_from:
             return None
         if along < -lead and abs(across) < LEAD_IN_LINE * -along:
             return None
         point = (tx - lead * c, ty - lead * s)
-        if any(math.dist(point, (o.x, o.y)) < o.radius + self.footprint for o in obs.obstacles):
+        if any(math.dist(point, (o.x, o.y)) < o.radius + self.footprint for o in obstacles):
             return None
         return point
 
@@ -336,12 +339,12 @@ class GoTo(Skill):
         if leg.phase == "back off":
             angle, distance = self._escape
             moved = math.dist((x, y), self._escape_from)
-            if moved >= distance or obs.time - leg.since > 8.0:
+            if moved >= distance or obs.time - leg.since > BACK_OFF_TIME:
                 # Out of the stack's disc, the route is planned again: from inside it, the
                 # disc did not count as in the way (traced, Hanoi: the straight route from
                 # there passed over the edge of the box just placed, and the G1 fell on it).
                 self._enter("waypoint", obs)
-                self.leg.waypoints = self._route(obs)
+                self.leg.waypoints = self.route(obs.base_pose, obs.obstacles)
             speed = cfg.back_speed
             return self._walk(obs, (speed * math.cos(angle), speed * math.sin(angle), 0.0))
         if leg.phase == "waypoint":
