@@ -206,11 +206,18 @@ def cases(scenario: str) -> list[str]:
     return cases.get(scenario, ["walk-0.4"])
 
 
-def make_trials(scenarios: Sequence[str], trials: int, dr_settings: Sequence[bool]) -> list[Trial]:
+def make_trials(
+    scenarios: Sequence[str],
+    trials: int,
+    dr_settings: Sequence[bool],
+    only: Sequence[str] | None = None,
+) -> list[Trial]:
+    """Every (scenario, case, setting, seed); with ``only``, just those cases."""
     return [
         Trial(scenario, case, dr, seed)
         for scenario in scenarios
         for case in cases(scenario)
+        if not only or case in only
         for dr in dr_settings
         for seed in range(trials)
     ]
@@ -1097,8 +1104,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", default="g1")
     trials.add_output_arguments(parser, "wbc_bench")
     parser.add_argument("--controller", default="model-based", help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--cases", nargs="+", metavar="CASE", help="only these cases of the scenarios (all)"
+    )
     args = parser.parse_args(argv)
     options = trials.resolve_options(parser, args, "wbc_bench", SCENARIOS, full_trials=50)
+    known = {case for scenario in options.scenarios for case in cases(scenario)}
+    unknown = sorted(set(args.cases or ()) - known)
+    if unknown:
+        parser.error(
+            f"unknown case(s) {', '.join(unknown)}; the scenarios have: {', '.join(sorted(known))}"
+        )
     settings = Settings(controller=args.controller, robot=args.robot, quick=args.quick)
 
     try:  # fail once, in one line, on a controller or robot that cannot run at all
@@ -1113,7 +1129,7 @@ def main(argv: list[str] | None = None) -> int:
     header = trials.provenance("wbc", "benchmarks.wbc_bench", argv, git=True)
     console = Console(width=max(Console().width, 120))
     run = trials.run_resumable(
-        make_trials(options.scenarios, options.trials, options.dr_settings),
+        make_trials(options.scenarios, options.trials, options.dr_settings, args.cases),
         settings,
         options.out_dir,
         args.workers,
@@ -1129,6 +1145,7 @@ def main(argv: list[str] | None = None) -> int:
             "trials": options.trials,
             "dr": args.dr,
             "scenarios": options.scenarios,
+            "cases": args.cases,
             "workers": args.workers,
         },
         "timing": asdict(settings.timing),

@@ -331,6 +331,33 @@ def test_a_standing_gait_steps_where_the_dcm_goes_when_it_leaves_the_feet():
         assert state.phase == "stand" and gait._feet_together(width=True)
 
 
+def test_a_walking_gait_keeps_both_feet_down_while_its_dcm_is_off_the_plan():
+    omega, walk = 3.6, np.array([0.2, 0.0, 0.0])
+
+    def to_end_of_a_double_support(gait, error):
+        for _ in range(400):
+            state = gait.update(0.01, walk, True, omega, np.zeros(2), None, np.zeros(2))
+            if state.touchdown:
+                break
+        while gait.phase == "double":
+            # Off the plan by ``error`` but still over both feet (none of it outside).
+            state = gait.update(0.01, walk, True, omega, np.array(error), None, np.zeros(2))
+        return state
+
+    # 6 cm off (past hold_error, short of catch_error): the next foot stays down.
+    gait = _standing_gait()
+    state = to_end_of_a_double_support(gait, (0.0, -0.06))
+    assert state.phase == "stand" and state.liftoff is None and gait.recovering
+    # Once settled it walks on.
+    for _ in range(200):
+        state = gait.update(0.01, walk, True, omega, np.zeros(2), None, np.zeros(2))
+    assert not gait.recovering and state.phase in ("shift", "single", "double")
+    # On the plan, the next foot lifts as usual.
+    gait = _standing_gait()
+    state = to_end_of_a_double_support(gait, (0.0, -0.01))
+    assert state.phase == "single" and state.liftoff is not None
+
+
 def test_a_standing_robot_pushed_forward_10_ns_steps_and_stays_up(rig):
     backend, controller, proprio = rig
     proprio = run(backend, controller, proprio, Directive(), 1.0)
@@ -356,7 +383,9 @@ def test_told_to_stand_while_walking_it_steps_on_until_the_walk_has_ramped_down(
     # The body is frozen (the same proprioception every tick), so its DCM runs off the
     # plan: capture steps off, to see the stop alone.
     gait = controller.gait
-    gait.config = dataclasses.replace(gait.config, catch_error=None, recovery_outside=None)
+    gait.config = dataclasses.replace(
+        gait.config, catch_error=None, recovery_outside=None, hold_error=None
+    )
     walk = Directive(velocity=(0.3, 0.0, 0.0), stand=False)
     for _ in range(80):
         controller.step(proprio, walk)

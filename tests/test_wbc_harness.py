@@ -394,3 +394,12 @@ def test_bench_push_and_carry_trials(g1):
     assert carry["error"] is None and not carry["fell"]
     # The hold controller never takes the box: it stays on the pedestal, untouched.
     assert carry["dropped"] and carry["drop"]["why"] == "box not touching the robot"
+
+
+def test_bench_cases_select_trials_and_unknown_ones_are_refused(capsys):
+    chosen = wbc_bench.make_trials(["push", "velocity"], 2, (False,), ["walk-lateral-10"])
+    assert {(t.scenario, t.case) for t in chosen} == {("push", "walk-lateral-10")}
+    assert len(chosen) == 2
+    with pytest.raises(SystemExit):
+        wbc_bench.main(["--scenarios", "push", "--cases", "all-three"])
+    assert "unknown case(s) all-three" in capsys.readouterr().err

@@ -63,6 +63,9 @@ class GaitConfig:
     # m of DCM error from the walking plan at which a step becomes a capture step and the
     # robot stops (None: never).  Walking on the G1 keeps the error under 1-3 cm
     catch_error: float | None = 0.08
+    # m of DCM error from the walking plan at the end of a double support beyond which the
+    # next foot stays down until the DCM has settled (None: it always lifts)
+    hold_error: float | None = 0.05
     recovery_settle: float = 0.5  # s at least on both feet after a recovery step before
     recovery_settled_error: float = 0.02  # m of DCM error, the other foot joins
 
@@ -231,6 +234,12 @@ class Gait:
                 self.phase, self.phase_time = "stand", 0.0
             elif self.stopping and self._feet_together():
                 self.phase, self.phase_time = "stand", 0.0
+            elif _beyond(dcm_error, cfg.hold_error) and not self._must_recover(dcm_outside):
+                # Off the plan with the DCM still over both feet: stay on both until it
+                # has settled.  Lifting the next foot lifted the one the DCM was heading
+                # for (traced, Hanoi seed 1015: 7.9 cm off towards the right foot as the
+                # left landed; the right lifted, a capture step began, the G1 fell).
+                self.phase, self.phase_time, self.recovering = "stand", 0.0, True
             else:
                 self.phase, self.phase_time = "single", 0.0
                 liftoff = self._lift(np.zeros(3) if self.stopping else velocity)
