@@ -30,6 +30,7 @@ from benchmarks import trials
 from hanoi_tamp.world.instance import sample_instance
 from skills.base import Obstacle
 from skills.goto import BACK_OFF_KEEP, BACK_OFF_TIME, ESCAPE_MARGIN, GoTo, GoToWithBox
+from skills.grip import carry_forward
 from skills.routing import escape, segment_distance
 from skills.standoff import standoff_pose
 
@@ -57,8 +58,9 @@ def _gap(points: list, stack: Obstacle) -> float:
     return min(segment_distance(a, b, centre)[0] for a, b in zip(points, points[1:])) - stack.radius
 
 
-def _turns(points: list, heading: float) -> tuple[float, int]:
-    """Total heading change along the polyline (rad) and the number of turns in place."""
+def _turns(points: list, heading: float, turn_first: float) -> tuple[float, int]:
+    """Total heading change along the polyline (rad) and the number of turns in place
+    (changes beyond ``turn_first``, which GoTo turns out standing)."""
     total, turns = 0.0, 0
     for a, b in zip(points, points[1:]):
         if math.dist(a, b) < 1e-6:
@@ -66,7 +68,7 @@ def _turns(points: list, heading: float) -> tuple[float, int]:
         direction = math.atan2(b[1] - a[1], b[0] - a[0])
         change = abs(math.remainder(direction - heading, 2 * math.pi))
         total += change
-        turns += change > GoTo().config.turn_first
+        turns += change > turn_first
         heading = direction
     return total, turns
 
@@ -75,7 +77,8 @@ def measure(walk: Walk, towers: dict[str, tuple[float, float, float]]) -> dict:
     """Back out of the source stack as GoTo would, plan the route, measure it."""
     skill = GoToWithBox() if walk.carrying else GoTo()
     if walk.carrying:  # the footprint GoTo-with-box takes for a box of BOX_DEPTH
-        skill.footprint = max(skill.body.footprint_radius, 0.47 + BOX_DEPTH / 2)
+        reach = carry_forward(skill.grip, skill.palm_pitch)
+        skill.footprint = max(skill.body.footprint_radius, reach + BOX_DEPTH / 2)
     stacks = {name: Obstacle(name, x, y, STACK_RADIUS) for name, (x, y, _) in towers.items()}
     obstacles = list(stacks.values())
     src, dst = towers[walk.source], towers[walk.target]
@@ -96,7 +99,7 @@ def measure(walk: Walk, towers: dict[str, tuple[float, float, float]]) -> dict:
     planning = time.perf_counter() - began
     points = [here, *waypoints]
     third = next(s for name, s in stacks.items() if name not in (walk.source, walk.target))
-    turned, turns = _turns(points, start[2])
+    turned, turns = _turns(points, start[2], skill.config.turn_first)
     goal_gap = math.dist(skill.target[:2], (dst[0], dst[1])) - STACK_RADIUS
     return {
         "source_gap": _gap(points, stacks[walk.source]),
