@@ -29,9 +29,9 @@ from rich.table import Table
 from benchmarks import trials
 from hanoi_tamp.world.instance import sample_instance
 from skills.base import Obstacle
-from skills.goto import BACK_OFF_KEEP, BACK_OFF_TIME, ESCAPE_MARGIN, GoTo, GoToWithBox
+from skills.goto import BACK_OFF_TIME, GoTo, GoToWithBox
 from skills.grip import carry_forward
-from skills.routing import escape, segment_distance
+from skills.routing import segment_distance
 from skills.standoff import standoff_pose
 
 RESULTS = Path(__file__).resolve().parent / "results" / "route_bench.json"
@@ -87,28 +87,29 @@ def measure(walk: Walk, towers: dict[str, tuple[float, float, float]]) -> dict:
     skill.target = standoff_pose(dst[:2], dst[2], BOX_DEPTH, start[:2])
     here = start[:2]
     leaving = skill.stacks_left(start, obstacles)
-    if leaving:
-        angle, distance = escape(
-            start, leaving, obstacles, skill.inflation + ESCAPE_MARGIN, BACK_OFF_KEEP
-        )
-        distance = min(distance, skill.config.back_speed * BACK_OFF_TIME)
-        heading = start[2] + angle
-        here = (here[0] + distance * math.cos(heading), here[1] + distance * math.sin(heading))
+    angle, distance = skill.way_out(start, leaving, obstacles) if leaving else (math.pi, 0.0)
+    distance = min(distance, skill.config.back_speed * BACK_OFF_TIME)
+    heading = start[2] + angle
+    here = (here[0] + distance * math.cos(heading), here[1] + distance * math.sin(heading))
     began = time.perf_counter()
     waypoints = skill.route((*here, start[2]), obstacles)
     planning = time.perf_counter() - began
     points = [here, *waypoints]
+    length = sum(math.dist(a, b) for a, b in zip(points, points[1:]))
     third = next(s for name, s in stacks.items() if name not in (walk.source, walk.target))
     turned, turns = _turns(points, start[2], skill.config.turn_first)
     goal_gap = math.dist(skill.target[:2], (dst[0], dst[1])) - STACK_RADIUS
     return {
         "source_gap": _gap(points, stacks[walk.source]),
-        "third_gap": _gap(points, third),
+        "third_gap": _gap([start[:2], *points], third),  # the back-off too
+        "back_off": distance,
+        "back_off_sideways": distance > 0 and abs(angle) < 0.5 * math.pi + 1e-9,
         "target_dip": goal_gap - _gap(points, stacks[walk.target]),
         "waypoints": len(waypoints),
         "turns": turns,
         "turned_deg": math.degrees(turned),
-        "length": sum(math.dist(a, b) for a, b in zip(points, points[1:])),
+        "length": length,
+        "detour": length - math.dist(here, skill.target[:2]),
         "planning_ms": planning * 1000,
     }
 
@@ -146,11 +147,17 @@ def summarize(rows: list[dict]) -> dict:
         "third_gap": stats("third_gap"),
         **near,
         "target_dip_over_3cm": sum(r["target_dip"] > 0.03 for r in rows),
+        "back_off": stats("back_off"),
+        "back_off_mean": statistics.fmean(r["back_off"] for r in rows),
+        "back_offs_sideways": sum(r["back_off_sideways"] for r in rows),
         "waypoints_mean": statistics.fmean(r["waypoints"] for r in rows),
         "waypoints_max": max(r["waypoints"] for r in rows),
         "turns_mean": statistics.fmean(r["turns"] for r in rows),
         "turned_deg_mean": statistics.fmean(r["turned_deg"] for r in rows),
         "length_mean": statistics.fmean(r["length"] for r in rows),
+        "length": stats("length"),
+        "detour": stats("detour"),
+        "detours_over_1m": sum(r["detour"] > 1.0 for r in rows),
         "planning_ms_median": statistics.median(r["planning_ms"] for r in rows),
     }
 
@@ -167,9 +174,14 @@ def table(summary: dict) -> Table:
         ("nearest to the third stack", "third_gap.min", "{:.3f}"),
         ("routes within 0.20 / 0.10 m of it", "third_gap_below", ""),
         ("nearer the target stack than the goal (>3 cm)", "target_dip_over_3cm", "{:d}"),
+        ("back-off (mean, m)", "back_off_mean", "{:.3f}"),
+        ("back-off (max, m)", "back_off.max", "{:.3f}"),
+        ("back-offs sideways", "back_offs_sideways", "{:d}"),
         ("waypoints (mean)", "waypoints_mean", "{:.2f}"),
         ("turns in place (mean)", "turns_mean", "{:.2f}"),
         ("length (mean, m)", "length_mean", "{:.2f}"),
+        ("detour beyond straight (max, m)", "detour.max", "{:.2f}"),
+        ("detours over 1 m", "detours_over_1m", "{:d}"),
         ("planning (median, ms)", "planning_ms_median", "{:.1f}"),
     ]
     for label, key, fmt in lines:

@@ -120,6 +120,11 @@ BACK_OFF_KEEP = 0.20
 BACK_OFF_TIME = 8.0  # s; a back-off ends by then, out or not
 ESCAPE_MARGIN = 0.10  # m beyond a stack's inflated disc the back-off ends (then the
 # route planner counts the disc as in the way, not as being left)
+# m beyond the footprint a back-off that cannot go backwards all the way out ends: far
+# enough to turn in place, and the route planner leaves the rest of the disc (traced,
+# Hanoi seed 1014 at 3863fbe: another tower 0.52 m behind, the way out of the full disc
+# was 8 s of sideways steps, and the G1 fell stepping sideways)
+TURN_MARGIN = 0.05
 # m beyond a stack's disc within which the pelvis crowds it (a standoff is 0.09-0.16 m
 # beyond the disc: toes 8 cm short of the box), and how far beyond it a back-off ends
 CROWD_MARGIN = 0.06
@@ -187,8 +192,6 @@ class GoTo(Skill):
         self.command = np.zeros(3)
         self._last_command_time = obs.time
         x, y, _ = obs.base_pose
-        inflation = self.inflation
-        waypoints = self.route(obs.base_pose, obs.obstacles)
         # A target within fine-step range needs no way out of a stack first (traced, Hanoi
         # seed 1012: Pickup's 2 cm approach at a stack 0.56 m from another tower's box
         # counted as leaving that tower; the back-off and the route round took the knee
@@ -208,9 +211,7 @@ class GoTo(Skill):
         # (traced, Hanoi seed 1010: stepping straight back from one tower, the heels met
         # the box on the floor of the next one, 0.9 m away, and the G1 fell over it).
         if leaving:
-            self._escape = escape(
-                obs.base_pose, leaving, obs.obstacles, inflation + ESCAPE_MARGIN, BACK_OFF_KEEP
-            )
+            self._escape = self.way_out(obs.base_pose, leaving, obs.obstacles)
         elif crowding:
             self._escape = escape(
                 obs.base_pose, crowding, obs.obstacles, CROWD_CLEAR, BACK_OFF_KEEP
@@ -218,10 +219,21 @@ class GoTo(Skill):
         else:
             self._escape = (math.pi, 0.0)
         self._escape_from = (x, y)
-        self.leg = _Leg("hold", since=obs.time, waypoints=waypoints)
-        length = sum(math.dist(a, b) for a, b in zip([(x, y), *waypoints], waypoints, strict=False))
-        self.timeout = self.config.timeout_base + self.config.timeout_per_m * length
-        self.route_clearance = route_clearance((x, y), waypoints, obs.obstacles)
+        self.leg = _Leg("hold", since=obs.time)
+        self._plan_walk(obs)
+
+    def _plan_walk(self, obs: Observation) -> None:
+        """Route from where the robot is; the timeout counts from now, by the route's length
+        (traced, Hanoi DR seed 1014: the route planned again after a back-off was 5.5 m, the
+        timeout still the 1 m route's from the standoff, and the walk timed out halfway)."""
+        here = tuple(obs.base_pose[:2])
+        waypoints = self.route(obs.base_pose, obs.obstacles)
+        self.leg.waypoints = waypoints
+        length = sum(math.dist(a, b) for a, b in zip([here, *waypoints], waypoints, strict=False))
+        self.timeout = (
+            self.elapsed(obs) + self.config.timeout_base + self.config.timeout_per_m * length
+        )
+        self.route_clearance = route_clearance(here, waypoints, obs.obstacles)
 
     @property
     def phase_label(self) -> str:
@@ -243,6 +255,19 @@ class GoTo(Skill):
             if math.dist((x, y), (o.x, o.y)) < o.radius + margin
             and math.dist(self.target[:2], (o.x, o.y)) > math.dist((x, y), (o.x, o.y))
         ]
+
+    def way_out(
+        self, pose: Pose, leaving: Sequence[Obstacle], obstacles: Sequence[Obstacle]
+    ) -> tuple[float, float]:
+        """The back-off out of the ``leaving`` stacks: (angle to the heading, distance)."""
+        return escape(
+            pose,
+            leaving,
+            obstacles,
+            self.inflation + ESCAPE_MARGIN,
+            BACK_OFF_KEEP,
+            turn_inflation=self.footprint + TURN_MARGIN,
+        )
 
     def route(self, pose: Pose, obstacles: Sequence[Obstacle]) -> list[tuple[float, float]]:
         """Waypoints from ``pose`` to the target, through its lead-in if it has one."""
@@ -344,7 +369,7 @@ class GoTo(Skill):
                 # disc did not count as in the way (traced, Hanoi: the straight route from
                 # there passed over the edge of the box just placed, and the G1 fell on it).
                 self._enter("waypoint", obs)
-                self.leg.waypoints = self.route(obs.base_pose, obs.obstacles)
+                self._plan_walk(obs)
             speed = cfg.back_speed
             return self._walk(obs, (speed * math.cos(angle), speed * math.sin(angle), 0.0))
         if leg.phase == "waypoint":

@@ -86,7 +86,11 @@ def plan_route(
 # (m; the negative ones for towers too close for the full clearance) and this many angles.
 RING_GAPS = (-0.20, -0.10, 0.03, 0.12, 0.25)
 RING_ANGLES = 24
-DEFICIT_WEIGHT = 20.0  # cost per metre walked a whole inflation inside a disc, in metres
+# Cost per metre walked a whole inflation inside a disc, in metres.  Route bench, 100
+# layouts x 1800 walks (carrying): 20 gave 141 detours over 1 m (the longest 5.0 m, traced
+# in Hanoi DR seed 1014 as a timed-out walk), 5 gave 61 (2.1 m) and still no route within
+# 0.20 m of a stack.
+DEFICIT_WEIGHT = 5.0
 TURN_COST = 1.0  # m-equivalent of each leg: the turn in place at its start (about 5 s)
 HARD_GAP = 0.25  # m from a stack's disc the pelvis never comes (knees and feet reach 0.2 m)
 HARD_GAP_SLACK = 0.02  # m nearer than a route end is to its own stack, allowed on the way
@@ -201,7 +205,7 @@ def free_travel(
     for o in obstacles:
         along, miss2 = _ray_to_disc(start, direction, o)
         reach = o.radius + keep
-        if along <= 0.0 or miss2 >= reach * reach:
+        if along <= 1e-9 or miss2 >= reach * reach:  # (a sideways step's along is ~1e-17)
             continue
         free = min(free, max(0.0, along - math.sqrt(reach * reach - miss2)))
     return free
@@ -227,24 +231,47 @@ def escape(
     obstacles: Sequence[Obstacle],
     inflation: float,
     keep: float,
+    turn_inflation: float | None = None,
 ) -> tuple[float, float]:
     """The way out of the ``leaving`` stacks' discs inflated by ``inflation``: (angle
     relative to the heading, distance) that leaves them while keeping ``keep`` from every
-    other stack; the most preferred of the shortest ways out (within 5 cm), else the
-    longest clear step."""
+    other stack.
+
+    Backwards ways out come first (the most preferred of the shortest, within 5 cm).  When
+    none is clear and ``turn_inflation`` is given, the way out is only as far as a turn in
+    place needs (discs inflated by ``turn_inflation``), in any direction: beyond that the
+    route planner takes the robot on.  Otherwise the longest clear step."""
     x, y, yaw = pose
-    others = [o for o in obstacles if o not in leaving]
-    options = []
-    for rel in ESCAPE_ANGLES:
-        angle = yaw + rel
-        needed = max(
-            (exit_distance((x, y), angle, o, o.radius + inflation) for o in leaving),
-            default=0.0,
-        )
-        options.append((rel, needed, free_travel((x, y), angle, others, keep, needed)))
-    clear = [(rel, needed) for rel, needed, free in options if free >= needed - 1e-9]
-    if clear:
+    # Free travel counts the stacks being left too: a way out that approaches one of them
+    # (backing at an angle towards a stack behind that is also being left) is no way out.
+    everything = list({id(o): o for o in [*obstacles, *leaving]}.values())
+
+    def ways_out(angles: Sequence[float], grow: float) -> list[tuple[float, float, float]]:
+        options = []
+        for rel in angles:
+            angle = yaw + rel
+            needed = max(
+                (exit_distance((x, y), angle, o, o.radius + grow) for o in leaving),
+                default=0.0,
+            )
+            options.append((rel, needed, free_travel((x, y), angle, everything, keep, needed)))
+        return options
+
+    def preferred_clear(options: list[tuple[float, float, float]]) -> tuple[float, float] | None:
+        clear = [(rel, needed) for rel, needed, free in options if free >= needed - 1e-9]
+        if not clear:
+            return None
         shortest = min(needed for _, needed in clear)
         return next((rel, needed) for rel, needed in clear if needed <= shortest + 0.05)
+
+    backwards = [rel for rel in ESCAPE_ANGLES if abs(rel) > 0.5 * math.pi + 1e-9]
+    options = ways_out(ESCAPE_ANGLES, inflation)
+    chosen = preferred_clear([o for o in options if o[0] in backwards])
+    if chosen is None and turn_inflation is not None:
+        chosen = preferred_clear(ways_out(ESCAPE_ANGLES, min(turn_inflation, inflation)))
+    if chosen is None:
+        chosen = preferred_clear(options)
+    if chosen is not None:
+        return chosen
     rel, _, free = max(options, key=lambda option: option[2])
     return rel, free

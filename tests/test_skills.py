@@ -141,7 +141,7 @@ def test_free_travel_stops_short_of_a_stack_ahead_and_ignores_those_left_behind(
     assert free_travel((0.0, 0.0), 0.0, [Obstacle("l1", 0.3, 0, 0.24)], 0.16, 1.0) == 0.0
 
 
-def test_escape_steps_back_unless_a_stack_is_behind_then_sideways():
+def test_escape_steps_back_unless_a_stack_is_behind_then_only_as_far_as_a_turn_needs():
     front = Obstacle("l2", 0.36, 0.0, 0.24)
     pose = (0.0, 0.0, 0.0)
     angle, distance = escape(pose, [front], [front], 0.45, 0.20)
@@ -150,6 +150,16 @@ def test_escape_steps_back_unless_a_stack_is_behind_then_sideways():
     angle, distance = escape(pose, [front], [front, behind], 0.45, 0.20)
     assert abs(angle) == pytest.approx(math.pi / 2)
     assert math.hypot(0.36, distance) == pytest.approx(0.69)
+    # Told how far a turn in place needs, it goes only that far: back at an angle if that
+    # is clear of the stack behind, else sideways.
+    angle, distance = escape(pose, [front], [front, behind], 0.45, 0.20, turn_inflation=0.25)
+    assert abs(angle) == pytest.approx(0.75 * math.pi)
+    x, y = distance * math.cos(angle), distance * math.sin(angle)
+    assert math.hypot(x - 0.36, y) == pytest.approx(0.49)
+    assert free_travel((0.0, 0.0), angle, [behind], 0.20, 1.0) >= distance
+    angle, distance = escape(pose, [front], [front, behind], 0.45, 0.20, turn_inflation=0.35)
+    assert abs(angle) == pytest.approx(math.pi / 2)
+    assert math.hypot(0.36, distance) == pytest.approx(0.59)
 
 
 def test_standoff_faces_the_stack_from_the_robots_side():
@@ -256,6 +266,25 @@ def test_goto_steps_out_from_between_two_stacks_without_backing_into_the_one_beh
         if goto.leg.phase in ("hold", "back off"):
             gap = min(gap, math.dist(robot.pose[:2], (behind.x, behind.y)) - behind.radius)
     assert gap >= 0.55 - 0.24 - 0.01  # never nearer the stack behind than it started
+
+
+def test_goto_times_the_route_planned_after_a_back_off_from_then_on():
+    front, behind = Obstacle("l2", 0.36, 0.0, 0.24), Obstacle("l1", -0.55, 0.0, 0.24)
+    robot = KinematicRobot(obstacles=[front, behind])
+    goto = GoTo()
+    obs = robot.observe()
+    goto.start(obs, GoToParams((0.9, -1.8, -1.0)))
+    while goto.leg.phase != "waypoint":
+        obs = robot.tick(goto.step(obs))
+    here = tuple(robot.pose[:2])
+    route = [here, *goto.leg.waypoints]
+    length = sum(math.dist(a, b) for a, b in zip(route, route[1:], strict=False))
+    cfg = goto.config
+    assert goto.elapsed(obs) > 5.0  # the back-off took a while ...
+    # ... and the timeout gives the new route its full allowance from the end of it
+    assert goto.timeout == pytest.approx(
+        goto.elapsed(obs) + cfg.timeout_base + cfg.timeout_per_m * length, abs=0.05
+    )
 
 
 def test_goto_steps_back_from_a_box_against_its_shins_before_turning():
