@@ -396,43 +396,6 @@ def test_bench_push_and_carry_trials(g1):
     assert carry["dropped"] and carry["drop"]["why"] == "box not touching the robot"
 
 
-def test_a_squeezed_box_follows_the_hands_when_their_targets_move_sideways():
-    # Both hands of a squeeze press at the force cap; the pair's common error must still
-    # move it (traced, Hanoi: a box drifted 8 cm off a stack's centre as Place lowered it).
-    from wbc.program import CARRY_BOX_SIZE, HAND_FORWARD, HAND_HEIGHT, grasp_segments
-
-    settings = wbc_bench.Settings()
-    height = wbc_bench.nominal_height(settings)
-    held = box_squeeze_hands(CARRY_BOX_SIZE, HAND_FORWARD, HAND_HEIGHT)
-    aside = {side: (x, y + 0.05, z) for side, (x, y, z) in held.items()}
-    program = DirectiveProgram(
-        [
-            *grasp_segments(height),
-            Segment(2.0, base_height=height, hands=held, label="hold"),
-            Segment(4.0, base_height=height, hands=aside, blend=1.0, label="aside"),
-        ],
-        name="aside",
-        pedestal=carry_pedestal(),
-    )
-    p = program.pedestal
-    hook = pedestal_with_box_hook(p.forward, 0.0, p.top_height, p.box_size, p.box_mass, p.friction)
-    episode = wbc_bench.Episode(
-        wbc_bench.Trial("carry", "course", False, 0), settings, program, hook
-    )
-    watch = wbc_bench.BoxWatch(episode)
-    data = episode.backend.data
-
-    def box_sideways() -> float:
-        rot = data.xmat[episode.base].reshape(3, 3)
-        return float((rot.T @ (data.xpos[watch.body] - data.xpos[episode.base]))[1])
-
-    episode.run_until(program.duration - 4.0)
-    before = box_sideways()
-    episode.run_until(program.duration)
-    assert episode.fall_time is None and watch.height() > 0.6
-    assert box_sideways() - before == pytest.approx(0.05, abs=0.01)
-
-
 def test_bench_cases_select_trials_and_unknown_ones_are_refused(capsys):
     chosen = wbc_bench.make_trials(["push", "velocity"], 2, (False,), ["walk-lateral-10"])
     assert {(t.scenario, t.case) for t in chosen} == {("push", "walk-lateral-10")}

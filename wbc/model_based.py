@@ -498,16 +498,15 @@ class ModelBasedWBC(WholeBodyController):
         hand_sides = set(self.hand_ref)
         hand_ik: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         hand_force: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        goals = {side: state.pos + heading_rot @ target for side, target in self.hand_ref.items()}
-        across = self._across(goals)
-        for side, goal in goals.items():
+        for side, target in self.hand_ref.items():
             J_full = self._hand_jacobian(side)[:3]
+            goal = state.pos + heading_rot @ target
             acc = cfg.hand_kp * (goal - robot.hand_point(side)) - cfg.hand_kd * (J_full @ v)
             # Hands move with the arms and the waist only; legs and base keep balancing.
             J = J_full * self._reach_mask
             arm = np.array(self._arm_side_indices[side])
             if cfg.virtual_arm_ik:
-                ik_goal = self._squeeze_limited(side, goal, across)
+                ik_goal = self._squeeze_limited(side, goal, heading_rot)
                 q_goal = self._virtual_arm_ik(side, arm, ik_goal, heading_rot, directive.palms)
             else:
                 J_ik, error = J_full, goal - robot.hand_point(side)
@@ -524,7 +523,10 @@ class ModelBasedWBC(WholeBodyController):
             self.arm_hold[side] = q_goal
             hand_ik[side] = (arm, q_goal)
             if cfg.hand_force:
-                force = self._hand_force(side, goal, across)
+                force = cfg.hand_stiffness * (goal - robot.hand_point(side))
+                norm = np.linalg.norm(force)
+                if norm > cfg.hand_force_max:
+                    force *= cfg.hand_force_max / norm
                 proximal = arm[: cfg.hand_force_joints]
                 hand_force[side] = (proximal, J_full[:, self.actuated[proximal]].T @ force)
             else:
@@ -643,58 +645,21 @@ class ModelBasedWBC(WholeBodyController):
             self._hand_jacobians[side] = J
         return J
 
-    def _across(self, goals: dict[str, np.ndarray]) -> tuple[np.ndarray, float] | None:
-        """With both hands held: the unit vector from the right hand's goal to the left's,
-        and how far the goals' midpoint lies along it from the measured hands' midpoint (the
-        common mode of the hands' error; what is left of it is each hand's squeeze)."""
-        if len(goals) != 2:
-            return None
-        line = goals["left"] - goals["right"]
-        norm = float(np.linalg.norm(line[:2]))
-        if norm < 1e-6:
-            return None
-        unit = line / norm
-        errors = [unit @ (goals[side] - self.robot.hand_point(side)) for side in goals]
-        return unit, float(np.mean(errors))
-
-    def _squeeze_limited(
-        self, side: str, goal: np.ndarray, across: tuple[np.ndarray, float] | None
-    ) -> np.ndarray:
-        """The arm IK's goal: ``goal`` with its squeeze (the hand's error along the line
-        between the hands, less the pair's common error) at most ``squeeze_preload``.  A
-        squeeze is then the hand force's; as a servo offset it bent the arm at its softest
-        joint and turned the palm off the box face.  The common error stays the servos':
-        clipped with the squeeze, the held pair had no sideways stiffness at all."""
+    def _squeeze_limited(self, side: str, goal: np.ndarray, heading_rot: np.ndarray) -> np.ndarray:
+        """The arm IK's goal: ``goal`` but at most ``squeeze_preload`` beyond the measured hand
+        along the line between the hands.  A squeeze is then the hand force's; as a servo
+        offset it bent the arm at its softest joint and turned the palm off the box face."""
         limit = self.config.squeeze_preload
-        if limit is None or across is None:
+        if limit is None or len(self.hand_ref) != 2:
             return goal
-        unit, common = across
-        squeeze = float(unit @ (goal - self.robot.hand_point(side))) - common
-        return goal - unit * (squeeze - np.clip(squeeze, -limit, limit))
-
-    def _hand_force(
-        self, side: str, goal: np.ndarray, across: tuple[np.ndarray, float] | None
-    ) -> np.ndarray:
-        """The Cartesian stiffness force of a hand towards its goal, ``hand_force_max`` at
-        most; with both hands held the pair's common error along the line between them gets
-        its own ``hand_force_max``.  Traced (Hanoi seed 1010, Place onto a stack): both
-        hands of a squeeze pressed at the cap, so the force had no say in where the pair
-        was, and the held box drifted 8 cm sideways off the target as the body came down."""
-        cfg = self.config
-        error = goal - self.robot.hand_point(side)
-        common = np.zeros(3)
-        if across is not None:
-            unit, along = across
-            common = unit * along
-        force = cfg.hand_stiffness * (error - common)
-        norm = np.linalg.norm(force)
-        if norm > cfg.hand_force_max:
-            force *= cfg.hand_force_max / norm
-        pull = cfg.hand_stiffness * common
-        norm = np.linalg.norm(pull)
-        if norm > cfg.hand_force_max:
-            pull *= cfg.hand_force_max / norm
-        return force + pull
+        across = heading_rot @ (self.hand_ref["left"] - self.hand_ref["right"])
+        norm = float(np.linalg.norm(across[:2]))
+        if norm < 1e-6:
+            return goal
+        across = across / norm
+        measured = self.robot.hand_point(side)
+        depth = float(across @ (goal - measured))
+        return goal - across * (depth - np.clip(depth, -limit, limit))
 
     def _virtual_arm_ik(
         self,
