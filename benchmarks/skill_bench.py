@@ -95,7 +95,6 @@ from __future__ import annotations
 import argparse
 import math
 import re
-import statistics
 import sys
 import time
 from collections import Counter
@@ -749,21 +748,6 @@ def run_trial(trial: Trial, settings: Settings) -> dict:
 
 
 # --- summaries ----------------------------------------------------------------------------
-def _stats(values: Sequence[float]) -> dict | None:
-    values = [float(v) for v in values if v is not None]
-    if not values:
-        return None
-    ordered = sorted(values)
-    p95 = ordered[min(len(ordered) - 1, math.ceil(0.95 * len(ordered)) - 1)]
-    return {
-        "n": len(values),
-        "mean": statistics.fmean(values),
-        "median": statistics.median(values),
-        "p95": p95,
-        "max": ordered[-1],
-    }
-
-
 def _reason(run: dict) -> str:
     """A short failure reason: the skill's (numbers stripped) or the ground-truth check."""
     if run["status"] != "success":
@@ -791,18 +775,20 @@ def summarize_skill(runs: list[dict], extra=None) -> dict:
         "skill_no_truth_yes": sum(b and not a for a, b in zip(skill_ok, truth_ok, strict=True)),
         "falls": sum(any(e["kind"] == "fall" for e in r["events"]) for r in runs),
         "failure_reasons": dict(reasons.most_common()),
-        "duration_s": _stats([r["duration"] for r in runs]),
-        "duration_success_s": _stats(
+        "duration_s": trials.stats([r["duration"] for r in runs]),
+        "duration_success_s": trials.stats(
             [r["duration"] for r, a, b in zip(runs, skill_ok, truth_ok, strict=True) if a and b]
         ),
-        "foot_force_mean_n": _stats([(r["foot_force"] or {}).get("mean") for r in runs]),
-        "foot_force_std_n": _stats([(r["foot_force"] or {}).get("std") for r in runs]),
-        "foot_left_share": _stats([(r["foot_force"] or {}).get("left_share") for r in runs]),
-        "com_error_mean_cm": _stats([100 * r["com_error"]["mean"] for r in runs if r["com_error"]]),
-        "com_offset_mean_cm": _stats(
+        "foot_force_mean_n": trials.stats([(r["foot_force"] or {}).get("mean") for r in runs]),
+        "foot_force_std_n": trials.stats([(r["foot_force"] or {}).get("std") for r in runs]),
+        "foot_left_share": trials.stats([(r["foot_force"] or {}).get("left_share") for r in runs]),
+        "com_error_mean_cm": trials.stats(
+            [100 * r["com_error"]["mean"] for r in runs if r["com_error"]]
+        ),
+        "com_offset_mean_cm": trials.stats(
             [100 * r["com_offset"]["mean"] for r in runs if r["com_offset"]]
         ),
-        "com_offset_max_cm": _stats(
+        "com_offset_max_cm": trials.stats(
             [100 * r["com_offset"]["max"] for r in runs if r["com_offset"]]
         ),
     }
@@ -815,11 +801,11 @@ def _place_extra(runs: list[dict]) -> dict:
     rest = [r["truth"] for r in runs if r["truth"].get("resting_upright")]
     return {
         "resting_upright": len(rest),
-        "position_error_cm": _stats([t["position_error_cm"] for t in rest]),
+        "position_error_cm": trials.stats([t["position_error_cm"] for t in rest]),
         # signed, along the robot's heading (< 0: short of the target); older records lack it
-        "along_error_cm": _stats([t.get("along_error_cm") for t in rest]),
-        "yaw_error_deg": _stats([t["yaw_error_deg"] for t in rest]),
-        "height_error_cm": _stats([t["height_error_cm"] for t in rest]),
+        "along_error_cm": trials.stats([t.get("along_error_cm") for t in rest]),
+        "yaw_error_deg": trials.stats([t["yaw_error_deg"] for t in rest]),
+        "height_error_cm": trials.stats([t["height_error_cm"] for t in rest]),
     }
 
 
@@ -830,8 +816,8 @@ def _goto_extra(runs: list[dict]) -> dict:
         "within_tolerance": rate(within, len(runs)),
         "tolerance_cm": runs[0]["truth"]["tolerance_cm"] if runs else None,
         "tolerance_deg": runs[0]["truth"]["tolerance_deg"] if runs else None,
-        "position_error_cm": _stats([r["truth"]["position_error_cm"] for r in done]),
-        "yaw_error_deg": _stats([r["truth"]["yaw_error_deg"] for r in done]),
+        "position_error_cm": trials.stats([r["truth"]["position_error_cm"] for r in done]),
+        "yaw_error_deg": trials.stats([r["truth"]["yaw_error_deg"] for r in done]),
         "collision_trials": sum(bool(r["collision"]) for r in runs),
         "dropped": sum(bool(r.get("dropped")) for r in runs),
     }

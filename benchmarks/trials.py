@@ -15,9 +15,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import multiprocessing
 import os
 import platform
+import statistics
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -338,3 +340,20 @@ def write_result(
 def rate(part: int, whole: int) -> float | None:
     """``part / whole``, None for nothing."""
     return part / whole if whole else None
+
+
+def stats(values: Sequence[float | None]) -> dict | None:
+    """Count, mean, median, 95th percentile (nearest rank), min and max of the values
+    that are not None; None for none."""
+    values = [float(v) for v in values if v is not None]
+    if not values:
+        return None
+    ordered = sorted(values)
+    return {
+        "n": len(values),
+        "mean": statistics.fmean(values),
+        "median": statistics.median(values),
+        "p95": ordered[min(len(ordered) - 1, math.ceil(0.95 * len(ordered)) - 1)],
+        "min": ordered[0],
+        "max": ordered[-1],
+    }

@@ -477,7 +477,7 @@ class BoxWatch:
         from hanoi_tamp.world.props import CARRY_BOX
 
         model, index = episode.backend.model, episode.backend.index
-        self.data = episode.backend.data
+        self.model, self.data = model, episode.backend.data
         self.body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, CARRY_BOX)
         self.geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, CARRY_BOX)
         self.is_robot = np.zeros(model.ngeom, dtype=bool)
@@ -494,6 +494,26 @@ class BoxWatch:
         mine = (pairs == self.geom).any(axis=1)
         other = np.where(pairs[:, 0] == self.geom, pairs[:, 1], pairs[:, 0])[mine]
         return bool(self.is_robot[other].any())
+
+    def weaker_press(self, base: int) -> float:
+        """N: the smaller of the robot's total normal forces on the box from its left and
+        from its right (base frame); what a squeeze's friction rests on."""
+        import mujoco
+
+        rot = self.data.xmat[base].reshape(3, 3)
+        sides = [0.0, 0.0]
+        force = np.zeros(6)
+        for i in range(self.data.ncon):
+            contact = self.data.contact[i]
+            if self.geom not in (contact.geom1, contact.geom2):
+                continue
+            other = contact.geom2 if contact.geom1 == self.geom else contact.geom1
+            if not self.is_robot[other]:
+                continue
+            mujoco.mj_contactForce(self.model, self.data, i, force)
+            lateral = (rot.T @ (self.data.geom_xpos[other] - self.data.xpos[base]))[1]
+            sides[int(lateral > 0)] += force[0]
+        return min(sides)
 
     def check(self, now: float) -> None:
         if self.drop is not None:
@@ -524,17 +544,25 @@ def carry_trial(trial: Trial, settings: Settings) -> dict:
     record: dict = {}
     if episode.run_until(lift_end):
         record["lift"] = watch.height() - watch.start_height
+        carried_at = watch.height() - episode.base_height()
+        press = {"weakest": math.inf}
 
         def check() -> bool:
             if episode.ticks % every:
                 return True
             watch.check(episode.time)
+            if watch.drop is None:
+                press["weakest"] = min(press["weakest"], watch.weaker_press(episode.base))
             xy = episode.base_pose()[:2]
             path["length"] += math.dist(xy, path["last"])
             path["last"] = xy
             return watch.drop is None
 
         episode.run_until(program.duration, check)
+        if watch.drop is None and episode.fall_time is None:
+            # how far the box slid down in the hands over the course
+            record["slip"] = carried_at - (watch.height() - episode.base_height())
+            record["weakest_press"] = press["weakest"]
     record.update(episode.result())
     record["dropped"] = watch.drop is not None
     record["drop"] = None if watch.drop is None else {"time": watch.drop[0], "why": watch.drop[1]}
@@ -826,6 +854,9 @@ def summarize_carry(records: list[dict]) -> dict:
         "drop_reasons": reasons,
         "mean_distance": float(np.mean([r["distance"] for r in rows])),
         "mean_lift": float(np.mean([r.get("lift", 0.0) for r in rows])),
+        # over the trials that neither fell nor dropped the box
+        "slip_cm": trials.stats([100 * r["slip"] for r in rows if "slip" in r]),
+        "weakest_press_n": trials.stats([r["weakest_press"] for r in rows if "weakest_press" in r]),
     }
 
 

@@ -306,3 +306,10 @@ def test_one_goto_trial_with_physics():
     assert run["status"] in ("success", "failure", "fell", "capped")
     assert run["foot_force"]["mean"] > 0
     assert "position_error_cm" in run["truth"]
+
+
+def test_stats_skip_missing_values_and_report_the_spread():
+    summary = trials.stats([3.0, None, 1.0, 2.0])
+    assert summary["n"] == 3 and summary["median"] == 2.0
+    assert (summary["min"], summary["max"], summary["p95"]) == (1.0, 3.0, 3.0)
+    assert trials.stats([None]) is None

@@ -396,6 +396,38 @@ def test_bench_push_and_carry_trials(g1):
     assert carry["dropped"] and carry["drop"]["why"] == "box not touching the robot"
 
 
+def test_a_carried_box_stays_pressed_from_both_sides_through_a_turn_in_place():
+    # Traced (Hanoi): carried boxes were lost at the onset and the end of turns.
+    from wbc.program import carry_stand, carry_turn, carry_walk, grasp_segments
+
+    settings = wbc_bench.Settings()
+    height = wbc_bench.nominal_height(settings)
+    program = DirectiveProgram(
+        [
+            *grasp_segments(height),
+            carry_walk(-0.5, -0.2, height, label="back"),
+            carry_turn(math.pi / 2, 0.5, height, label="turn left"),
+            carry_walk(1.5, 0.3, height, label="forward"),
+            carry_turn(-math.pi / 2, 0.5, height, label="turn right"),
+            carry_stand(1.0, height),
+        ],
+        name="turn",
+        pedestal=carry_pedestal(),
+    )
+    p = program.pedestal
+    hook = pedestal_with_box_hook(p.forward, 0.0, p.top_height, p.box_size, p.box_mass, p.friction)
+    episode = wbc_bench.Episode(
+        wbc_bench.Trial("carry", "course", False, 0), settings, program, hook
+    )
+    watch = wbc_bench.BoxWatch(episode)
+    episode.run_until(program.starts[len(grasp_segments(height))])
+    presses: list[float] = []
+    episode.run_until(program.duration, lambda: presses.append(watch.weaker_press(episode.base)))
+    assert episode.fall_time is None and watch.height() > 0.6
+    # 3 kg at the box's friction 0.6 needs 24.5 N from each side (measured here: 41.5 N)
+    assert min(presses) > 30.0
+
+
 def test_bench_cases_select_trials_and_unknown_ones_are_refused(capsys):
     chosen = wbc_bench.make_trials(["push", "velocity"], 2, (False,), ["walk-lateral-10"])
     assert {(t.scenario, t.case) for t in chosen} == {("push", "walk-lateral-10")}
