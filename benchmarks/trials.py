@@ -299,6 +299,24 @@ def git_state() -> dict:
     return {"commit": commit, "modified": [line[3:] for line in dirty]}
 
 
+# The numerical packages a trial's result depends on besides mujoco: episodes are
+# bit-reproducible on one install, and a different wheel of any of them changes them.
+RESULT_PACKAGES = ("numpy", "scipy", "qpsolvers", "daqp", "torch")
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of :data:`RESULT_PACKAGES` (None: not installed)."""
+    from importlib import metadata
+
+    versions: dict[str, str | None] = {}
+    for name in RESULT_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
 def provenance(benchmark: str, module: str, argv: list[str] | None, git: bool = False) -> dict:
     """The header: versions, machine, (git state,) and the command line."""
     import mujoco
@@ -310,6 +328,7 @@ def provenance(benchmark: str, module: str, argv: list[str] | None, git: bool = 
         "python": platform.python_version(),
         "machine": platform.machine(),
         "cpus": os.cpu_count(),
+        "packages": package_versions(),
     }
     if git:
         header["git"] = git_state()

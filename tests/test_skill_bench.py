@@ -313,3 +313,9 @@ def test_stats_skip_missing_values_and_report_the_spread():
     assert summary["n"] == 3 and summary["median"] == 2.0
     assert (summary["min"], summary["max"], summary["p95"]) == (1.0, 3.0, 3.0)
     assert trials.stats([None]) is None
+
+
+def test_provenance_names_the_numerical_packages_results_depend_on():
+    header = trials.provenance("test", "benchmarks.test", [])
+    assert header["packages"]["numpy"] and header["packages"]["qpsolvers"]
+    assert set(header["packages"]) == set(trials.RESULT_PACKAGES)
