@@ -31,7 +31,13 @@ INSTANCE = sample_instance(0)
 
 
 def run(
-    faults=(), max_replans=3, goal=None, plan_given=None, instance=INSTANCE, planner="pyperplan"
+    faults=(),
+    max_replans=3,
+    goal=None,
+    plan_given=None,
+    instance=INSTANCE,
+    planner="pyperplan",
+    **config,
 ):
     world = SymbolicWorld.from_instance(instance, list(faults))
     records = []
@@ -39,7 +45,7 @@ def run(
         world,
         goal or EpisodeGoal.from_problem(hanoi_problem(3)),
         symbolic_skills(world),
-        ExecutionConfig(max_replans=max_replans, planner=planner),
+        ExecutionConfig(max_replans=max_replans, planner=planner, **config),
         listeners=[records.append],
         plan_given=plan_given,
     )
@@ -111,6 +117,16 @@ def test_dropped_box_during_carry_is_recovered():
     assert result.success
     assert result.replans[0].cause == "skill"
     assert world.stacks["l3"] == ["b3", "b2", "b1"]
+
+
+def test_a_replan_after_a_drop_takes_the_fewest_moves():
+    # Dropped on the sixth carry: a satisficing replan took 10 moves in all, the optimal 7.
+    faults = [Fault("goto_with_box", 6, "drop")]
+    fewest, records, _ = run(faults)
+    satisficing, _, _ = run(faults, optimal_up_to_boxes=0)
+    assert fewest.success and satisficing.success
+    assert [r.planner for r in of(records, "plan")] == ["pyperplan-opt"] * 2
+    assert fewest.moves_completed < satisficing.moves_completed
 
 
 def test_precondition_failure_waits_then_replans():

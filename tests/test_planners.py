@@ -1,5 +1,9 @@
 """Every planner on the Hanoi and example problems: move counts, validation, unsolvable goals."""
 
+import os
+import subprocess
+import sys
+
 import pytest
 
 from hanoi_tamp.errors import (
@@ -99,3 +103,32 @@ def test_timeout_reports_unsolvable_with_timeout_status():
     with pytest.raises(UnsolvableError) as caught:
         plan(hanoi_problem(8), "pyperplan", optimal=True, timeout=0.5)
     assert caught.value.status == "timeout"
+    # The stopped search's process is replaced: the next search works.
+    assert plan(hanoi_problem(3), "pyperplan").plan.moves == 7
+
+
+# A replan after a dropped box (seed 0, at 288 s); in-process pyperplan gave
+# 4-, 5- or 6-move plans for it depending on PYTHONHASHSEED.
+REPLAN_AFTER_A_DROP = """(define (problem replan-after-a-drop) (:domain box-rearrangement)
+  (:objects b1 b2 b3 - box l1 l2 l3 spot-b2 origin - location)
+  (:init (robot-at l2) (holding b1) (on-floor b3 l1) (box-at b3 l1) (clear b3)
+    (on-floor b2 spot-b2) (box-at b2 spot-b2) (clear b2) (empty l2) (empty l3)
+    (smaller b1 b2) (smaller b1 b3) (smaller b2 b3))
+  (:goal (and (on-floor b3 l3) (on b2 b3) (on b1 b2))))
+"""
+
+
+def test_a_plan_does_not_depend_on_the_callers_hash_seed(tmp_path):
+    problem = tmp_path / "replan.pddl"
+    problem.write_text(REPLAN_AFTER_A_DROP)
+    code = (
+        "import sys; from hanoi_tamp.planning import load_problem, plan; "
+        "print(plan(load_problem(sys.argv[1], sys.argv[2])).plan.actions)"
+    )
+    plans = set()
+    for seed in ("1", "2", "3"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        args = [sys.executable, "-c", code, str(DOMAINS / "box_rearrangement.pddl"), str(problem)]
+        done = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
+        plans.add(done.stdout)
+    assert len(plans) == 1

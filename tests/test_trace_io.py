@@ -93,7 +93,7 @@ def test_reader_refuses_other_versions_and_headerless_files(tmp_path):
 
 def test_timeline_shows_actions_outcomes_states_and_replans(episode_trace):
     text = timeline(read_trace(episode_trace[0]))
-    assert "plan 0 (initial, pyperplan): 28 actions, 7 moves" in text
+    assert "plan 0 (initial, pyperplan-opt): 28 actions, 7 moves" in text
     assert "FAILED at skill" in text and "grasp slipped" in text
     assert "replan 1 after skill" in text
     assert "l3 [b3 b2 b1] · hand empty" in text

@@ -92,6 +92,12 @@ class ExecutionConfig:
     sample_dt: float = 0.5
     """Period of the trace's state samples."""
     planner_timeout: float | None = None
+    optimal_up_to_boxes: int = 4
+    """Plans with the fewest actions for problems with at most this many boxes.
+
+    A satisficing replan after a dropped box took 4 to 6 moves where 3 do, and
+    every move is a pickup and a place the robot can fall in; pyperplan's
+    optimal search takes 0.4 s for that problem and 1.6 s for 4-box Hanoi."""
     at_radius: float = 0.4
     """m; within this of the last GoTo target the robot counts as at that location."""
 
@@ -488,8 +494,10 @@ class Executor:
             return found
         problem = self.goal.problem_for(view.state)
         planner = self.config.planner
+        optimal = len(view.state.boxes) <= self.config.optimal_up_to_boxes
+        timeout = self.config.planner_timeout
         try:
-            result = plan(problem, planner=planner, timeout=self.config.planner_timeout)
+            result = plan(problem, planner=planner, optimal=optimal, timeout=timeout)
         except PlannerNotApplicableError as error:
             if reason == "initial" or planner == DEFAULT_PLANNER:
                 raise
@@ -499,7 +507,7 @@ class Executor:
                     message=f"{planner} does not apply ({error}); using {DEFAULT_PLANNER}",
                 )
             )
-            result = plan(problem, planner=DEFAULT_PLANNER, timeout=self.config.planner_timeout)
+            result = plan(problem, planner=DEFAULT_PLANNER, optimal=optimal, timeout=timeout)
         self._record_plan(result.plan, reason, result.planner, result.seconds)
         return result.plan
 

@@ -1,27 +1,25 @@
 """One planner interface, planners chosen by name.
 
 ``pyperplan`` and ``fast-downward`` run through unified-planning's engine
-factory; ``recursion`` is the classic Tower-of-Hanoi recursion.  Every plan
-is validated before it is returned.
+factory, in a child process with a fixed hash seed so that a problem always
+gets the same plan (:mod:`hanoi_tamp.planning.engine_process`); ``recursion``
+is the classic Tower-of-Hanoi recursion.  Every plan is validated before it
+is returned.
 """
 
 from __future__ import annotations
 
 import abc
-import multiprocessing
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-
-from unified_planning.engines import PlanGenerationResultStatus
-from unified_planning.shortcuts import OneshotPlanner
 
 from hanoi_tamp.errors import (
     PlannerUnavailableError,
     UnknownPlannerError,
     UnsolvableError,
 )
+from hanoi_tamp.planning.engine_process import EngineProcessError, shared_engine_process
 from hanoi_tamp.planning.plan import GroundAction, SymbolicPlan
 from hanoi_tamp.planning.problem import PlanningProblem
 from hanoi_tamp.planning.validation import validate_plan
@@ -49,58 +47,33 @@ class Planner(abc.ABC):
     name: str = "planner"
     #: whether an optimal variant exists (``--optimal``)
     has_optimal: bool = False
+    #: appended to the planner's name on optimal plans
+    optimal_suffix: str = "-opt"
 
     def solve(
         self, problem: PlanningProblem, optimal: bool = False, timeout: float | None = None
     ) -> PlanResult:
         """Plan, clean up and validate; raise UnsolvableError when there is no plan."""
         start = time.perf_counter()
-        if timeout is None:
-            actions = self._search(problem, optimal)
-        else:
-            actions = _run_with_timeout(lambda: self._search(problem, optimal), timeout)
-            if actions is None:
-                raise UnsolvableError(
-                    f"{self.name} found no plan for {problem.source} within {timeout:g} s",
-                    status="timeout",
-                )
+        actions = self._search(problem, optimal, timeout)
+        if actions is None:
+            raise UnsolvableError(
+                f"{self.name} found no plan for {problem.source} within {timeout:g} s",
+                status="timeout",
+            )
         seconds = time.perf_counter() - start
-        label = f"{self.name}-opt" if optimal else self.name
+        label = self.name + self.optimal_suffix if optimal else self.name
         plan = SymbolicPlan(actions, planner=label).simplify()
         validate_plan(problem, plan, source=f"<plan from {label}>")
         return PlanResult(plan, label, optimal, seconds)
 
     @abc.abstractmethod
-    def _search(self, problem: PlanningProblem, optimal: bool) -> list[GroundAction]:
-        """Return the raw action sequence or raise UnsolvableError."""
+    def _search(
+        self, problem: PlanningProblem, optimal: bool, timeout: float | None
+    ) -> list[GroundAction] | None:
+        """The raw action sequence; None when ``timeout`` seconds passed first.
 
-
-def _run_with_timeout(
-    search: Callable[[], list[GroundAction]], timeout: float
-) -> list[GroundAction] | None:
-    """Run ``search`` in a forked child so a planner without a time limit can be stopped."""
-    context = multiprocessing.get_context("fork")
-    parent_end, child_end = context.Pipe(duplex=False)
-
-    def child() -> None:
-        try:
-            child_end.send(("ok", search()))
-        except BaseException as error:  # re-raised in the parent
-            child_end.send(("error", error))
-
-    process = context.Process(target=child, daemon=True)
-    process.start()
-    try:
-        if not parent_end.poll(timeout):
-            return None
-        kind, value = parent_end.recv()
-    finally:
-        if process.is_alive():
-            process.kill()
-        process.join()
-    if kind == "error":
-        raise value
-    return value
+        Raises UnsolvableError when there is no plan."""
 
 
 class UnifiedPlanningPlanner(Planner):
@@ -122,32 +95,43 @@ class UnifiedPlanningPlanner(Planner):
         self._install_hint = install_hint
         self._params = params or {}
 
-    def _search(self, problem: PlanningProblem, optimal: bool) -> list[GroundAction]:
+    def _search(
+        self, problem: PlanningProblem, optimal: bool, timeout: float | None
+    ) -> list[GroundAction] | None:
         engine = self._optimal_engine if optimal else self._engine
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                params = {} if optimal else self._params
-                planner = OneshotPlanner(name=engine, params=params)
-            except Exception as error:
-                raise PlannerUnavailableError(
-                    f"planner {self.name!r} is not available ({error}); {self._install_hint}"
-                ) from None
-            with planner:
-                result = planner.solve(problem.up_problem)
-        if (
-            result.status
-            not in (
-                PlanGenerationResultStatus.SOLVED_SATISFICING,
-                PlanGenerationResultStatus.SOLVED_OPTIMALLY,
+        request = {
+            "engine": engine,
+            "params": {} if optimal else self._params,
+            "domain": problem.domain_path.read_text(),
+            "problem": _problem_text(problem),
+        }
+        try:
+            reply = shared_engine_process().request(request, timeout)
+        except EngineProcessError as error:
+            raise PlannerUnavailableError(f"planner {self.name!r} crashed ({error})") from None
+        if reply is None:
+            return None
+        if reply["status"] == "unavailable":
+            raise PlannerUnavailableError(
+                f"planner {self.name!r} is not available ({reply['message']}); {self._install_hint}"
             )
-            or result.plan is None
-        ):
-            status = result.status.name.lower()
+        if reply["status"] == "unsolvable":
+            status = reply["plan_status"]
             raise UnsolvableError(
                 f"{engine} found no plan for {problem.source} (status: {status})", status=status
             )
-        return SymbolicPlan.from_up(result.plan).actions
+        if reply["status"] != "ok":
+            raise PlannerUnavailableError(f"planner {self.name!r} failed: {reply['message']}")
+        return [GroundAction(name, tuple(args)) for name, args in reply["actions"]]
+
+
+def _problem_text(problem: PlanningProblem) -> str:
+    """The problem's PDDL text; written from the parsed problem when it came from none."""
+    if problem.problem_text is not None:
+        return problem.problem_text
+    from unified_planning.io import PDDLWriter
+
+    return PDDLWriter(problem.up_problem).get_problem()
 
 
 def _recursion_planner() -> Planner:

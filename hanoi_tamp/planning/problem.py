@@ -64,7 +64,8 @@ def _read_text(path: Path, what: str) -> str:
         raise BadInputError(f"cannot read {what} file {path}: {_one_line(error)}") from None
 
 
-def _parse(domain_text: str, problem_text: str | None) -> up_model.Problem:
+def parse_pddl(domain_text: str, problem_text: str | None) -> up_model.Problem:
+    """The unified-planning problem of PDDL texts (the domain alone when no problem)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return PDDLReader().parse_problem_string(domain_text, problem_text)
@@ -84,11 +85,11 @@ def parse_problem_text(
     domain_text = _read_text(domain_path, "domain")
     # Parse the domain alone first, so an error in it is not blamed on the problem.
     try:
-        _parse(domain_text, None)
+        parse_pddl(domain_text, None)
     except Exception as error:  # the reader raises pyparsing, SyntaxError and UP errors
         raise PddlError(_describe(str(domain_path), error)) from None
     try:
-        up_problem = _parse(domain_text, problem_text)
+        up_problem = parse_pddl(domain_text, problem_text)
     except Exception as error:
         raise PddlError(_describe(source, error)) from None
     return PlanningProblem(up_problem, domain_path, source, problem_text)

@@ -41,8 +41,12 @@ class RecursionPlanner(Planner):
 
     name = "recursion"
     has_optimal = True  # minimal move count with three towers; it is the same plan
+    optimal_suffix = ""
 
-    def _search(self, problem: PlanningProblem, optimal: bool) -> list[GroundAction]:
+    def _search(
+        self, problem: PlanningProblem, optimal: bool, timeout: float | None
+    ) -> list[GroundAction]:
+        # Instant and deterministic: no time limit to apply.
         state = SymbolicState.from_problem(problem)
         goal_tower, robot_goal = self._hanoi_goal(problem, state)
         if state.holding is not None:
