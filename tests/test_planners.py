@@ -21,6 +21,7 @@ from hanoi_tamp.planning import (
     planner_names,
     validate_plan,
 )
+from hanoi_tamp.planning.engine_process import shared_engine_process
 from tests.conftest import DOMAINS
 
 ALL_VARIANTS = [(name, optimal) for name in planner_names() for optimal in (False, True)]
@@ -105,6 +106,11 @@ def test_timeout_reports_unsolvable_with_timeout_status():
     assert caught.value.status == "timeout"
     # The stopped search's process is replaced: the next search works.
     assert plan(hanoi_problem(3), "pyperplan").plan.moves == 7
+
+
+def test_a_time_limit_counts_the_search_not_the_planning_process_start():
+    shared_engine_process().close()  # the next search starts a new child (about 1.5 s)
+    assert plan(hanoi_problem(3), "pyperplan", timeout=1.0).plan.moves == 7
 
 
 # A replan after a dropped box (seed 0, at 288 s); in-process pyperplan gave

@@ -8,9 +8,9 @@ under another, and two runs of the same seeded episode ended differently
 although their physics agreed to the last bit up to that replan.  Searching in
 a child started with ``PYTHONHASHSEED=0`` makes the plan a function of the
 problem alone.  The child is started on first use and kept for the life of the
-parent (it takes about a second to import unified-planning); a search that
-runs past its time limit is stopped by killing the child, and the next search
-starts a new one.
+parent (it takes about a second to import unified-planning); a search's time limit
+counts from the request, after the child's imports; a search that runs past
+it is stopped by killing the child, and the next search starts a new one.
 
 The protocol is one JSON object per line each way: a request names the
 engine, its parameters and the PDDL texts; the reply carries the actions, or
@@ -20,6 +20,7 @@ why there are none.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import json
 import os
 import queue
@@ -31,6 +32,7 @@ import warnings
 from typing import IO, Any
 
 HASH_SEED = "0"
+STARTUP_TIMEOUT = 120.0  # s for the child to import unified-planning and its engines
 
 
 class EngineProcessError(RuntimeError):
@@ -62,6 +64,15 @@ class EngineProcess:
         self._replies = queue.Queue()
         threading.Thread(target=_pump, args=(process.stdout, self._replies), daemon=True).start()
         self._process = process
+        # Wait for the child's imports here, so a search's time limit counts the search only.
+        try:
+            ready = self._replies.get(timeout=STARTUP_TIMEOUT)
+        except queue.Empty:
+            ready = None
+        if ready is None or json.loads(ready).get("status") != "ready":
+            tail = self._stderr_tail()
+            self.close()
+            raise EngineProcessError(f"the planning process did not start: {tail}")
         return process
 
     def request(self, message: dict[str, Any], timeout: float | None) -> dict[str, Any] | None:
@@ -160,6 +171,13 @@ def _serve() -> None:
     replies = os.fdopen(os.dup(sys.stdout.fileno()), "w", buffering=1)
     sys.stdout = sys.stderr
     warnings.simplefilter("ignore")
+    import unified_planning.shortcuts  # noqa: F401  (the imports a search would wait for)
+
+    import hanoi_tamp.planning.problem  # noqa: F401
+
+    with contextlib.suppress(ImportError):
+        import up_pyperplan  # noqa: F401
+    replies.write(json.dumps({"status": "ready"}) + "\n")
     for line in sys.stdin:
         try:
             reply = _solve(json.loads(line))
