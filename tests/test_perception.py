@@ -201,6 +201,17 @@ def test_last_seen_memory_keeps_estimate_out_of_view():
     assert first.boxes["b1"].visible  # the earlier percept is a snapshot, not a live view
 
 
+def test_a_blind_camera_sees_nothing_until_its_drop_out_ends():
+    perception = Perception(NOISE_FREE, np.random.default_rng(0))
+    perception.reset(truth_at(time=0.0))
+    perception.blind(until=2.0)
+    blind = perception.update(truth_at(time=1.0))
+    assert blind.boxes and not any(b.visible for b in blind.boxes.values())
+    assert all(b.last_seen == 0.0 for b in blind.boxes.values())  # remembered, not seen
+    seeing = perception.update(truth_at(time=2.0))
+    assert all(b.visible and b.last_seen == 2.0 for b in seeing.boxes.values())
+
+
 def test_odometry_drift_grows_with_distance_and_tower_tag_corrects_it():
     towers = {"l1": (-7.5, 0.0, 0.0)}  # ahead of the robot walking along -x, out of range first
     config = PerceptionConfig(dropout_prob=0.0)

@@ -1,4 +1,4 @@
-"""``hanoi-tamp bench``: the Humanoid Hanoi benchmark, comparisons, the per-skill benchmark.
+"""``hanoi-tamp bench``: Humanoid Hanoi, comparisons, the per-skill and recovery benchmarks.
 
 The benchmark code lives in the source tree's ``benchmarks/`` package (an
 editable install or a checkout puts it on the path).
@@ -18,7 +18,7 @@ from hanoi_tamp.errors import HanoiTampError
 from hanoi_tamp.planning import DEFAULT_PLANNER, planner_names
 
 bench_app = typer.Typer(
-    help="Benchmarks: Humanoid Hanoi, comparisons, skills.", no_args_is_help=True
+    help="Benchmarks: Humanoid Hanoi, comparisons, skills, recovery.", no_args_is_help=True
 )
 
 
@@ -103,18 +103,33 @@ def compare_command(
             raise typer.Exit(code)
 
 
-@bench_app.command(
-    "skills", context_settings={"allow_extra_args": True, "ignore_unknown_options": True}
-)
+PASS_THROUGH = {"allow_extra_args": True, "ignore_unknown_options": True}
+
+
+def _pass_through(module: str, ctx: typer.Context) -> None:
+    with user_errors():
+        code = _benchmark(module).main(list(ctx.args))
+        if code:
+            raise typer.Exit(code)
+
+
+@bench_app.command("skills", context_settings=PASS_THROUGH)
 def skills_command(ctx: typer.Context) -> None:
     """The per-skill benchmark; arguments go to python -m benchmarks.skill_bench.
 
     Example: hanoi-tamp bench skills --quick --dr on
     """
-    with user_errors():
-        code = _benchmark("skill_bench").main(list(ctx.args))
-        if code:
-            raise typer.Exit(code)
+    _pass_through("skill_bench", ctx)
+
+
+@bench_app.command("recovery", context_settings=PASS_THROUGH)
+def recovery_command(ctx: typer.Context) -> None:
+    """Recovery from a knocked box, a camera drop-out and pushes, with physics; arguments
+    go to python -m benchmarks.recovery_bench.
+
+    Example: hanoi-tamp bench recovery --scenarios knock --seeds 1016
+    """
+    _pass_through("recovery_bench", ctx)
 
 
 def register(app: typer.Typer) -> None:

@@ -14,6 +14,7 @@ from pathlib import Path
 from pydantic import BaseModel
 
 from hanoi_tamp.errors import BadInputError, HanoiTampError
+from hanoi_tamp.execution.disturbances import Disturbance
 from hanoi_tamp.execution.executor import ExecutionConfig, Executor, Listener
 from hanoi_tamp.execution.goal import EpisodeGoal
 from hanoi_tamp.execution.grounding import physics_skills, physics_standoff, simple_standoff
@@ -68,12 +69,19 @@ def run_episode(
     listeners: Iterable[Listener] = (),
     faults: list[Fault] | None = None,
     command: list[str] | None = None,
+    disturbances: Iterable[Disturbance] = (),
 ) -> EpisodeResult:
-    """Run one episode; the trace (if asked for) is written line by line as it happens."""
+    """Run one episode; the trace (if asked for) is written line by line as it happens.
+
+    ``disturbances`` (physics only; see :mod:`hanoi_tamp.execution.disturbances`)
+    act on the world when their moment comes, for tests and benchmarks."""
     config = config or ExecutionConfig()
     if world not in WORLDS:
         raise BadInputError(f"unknown world {world!r}; valid: {', '.join(WORLDS)}")
     all_listeners = list(listeners)
+    disturbances = list(disturbances)
+    if disturbances and world != "mujoco":
+        raise BadInputError("disturbances act on the physics world; use world='mujoco'")
     writer = TraceWriter(trace) if trace is not None else None
     if writer is not None:
         all_listeners.insert(0, writer)
@@ -95,6 +103,9 @@ def run_episode(
             from hanoi_tamp.execution.session_world import SessionWorld
 
             backend = MujocoBackend(instance)
+            for disturbance in disturbances:
+                disturbance.attach(backend, emit)
+                all_listeners.append(disturbance)
             if video is not None:
                 from hanoi_tamp.world.render import VideoRecorder
 

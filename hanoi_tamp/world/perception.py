@@ -301,8 +301,14 @@ class Perception:
         self._towers: dict[str, TowerBelief] = {}
         self._size_error: dict[str, np.ndarray] = {}
         self._known_boxes: list[str] = []
+        self._blind_until = -math.inf
 
     # -- public --
+
+    def blind(self, until: float) -> None:
+        """Miss every tag until simulated time ``until``: a camera drop-out, for tests and
+        benchmarks. Odometry and the remembered boxes carry on."""
+        self._blind_until = until
 
     def reset(
         self,
@@ -321,6 +327,7 @@ class Perception:
         self._boxes = {}
         self._size_error = {}
         self._known_boxes = sorted(truth.boxes)
+        self._blind_until = -math.inf
         prior = truth.towers if tower_map is None else tower_map
         self._towers = {
             name: TowerBelief(name, float(x), float(y), float(yaw), -math.inf, False)
@@ -357,6 +364,8 @@ class Perception:
     ) -> float | None:
         """Range to the tag when it is detected this update, else None."""
         cfg = self.config
+        if dropouts and truth.time < self._blind_until:
+            return None
         offset = np.asarray(point, dtype=float) - truth.camera_pos
         distance = float(np.linalg.norm(offset))
         if cfg.omniscient:
