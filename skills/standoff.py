@@ -1,7 +1,8 @@
 """Where the robot stands to pick or place at a tower: shared by the skills and the executor.
 
 The robot faces one of the four side faces of the stack (the one whose
-normal points closest to the robot), its pelvis ``standoff_distance`` from the
+normal points closest to the robot, unless another stack crowds its
+standoff), its pelvis ``standoff_distance`` from the
 stack's centre: the toes stay ``TOE_CLEARANCE`` short of the widest box, and
 the hands reach the box's centre line from there.  A box on the floor is
 reached with a hip hinge that moves the pelvis back behind the feet, so
@@ -28,6 +29,12 @@ PLACE_FLOOR_TOE_CLEARANCE = 0.12
 # toes are 5 cm from it there, within the arrival tolerance and the far view's error
 FLOOR_ARRIVAL_MARGIN = 0.07
 APPROACH_RUN = 0.45  # m of straight walk onto the standoff, facing the stack
+# m from a standoff's pelvis to another stack's disc below which that face is crowded:
+# the robot's footprint (0.30 m) and GoTo's clearance (0.15 m) from stacks
+CROWDED_GAP = 0.45
+
+Disc = tuple[float, float, float]
+"""Another stack seen from above: centre x, y and radius (m)."""
 
 
 def standoff_distance(
@@ -86,12 +93,34 @@ def stack_depth(
 
 
 def approach_yaw(
-    tower_xy: tuple[float, float], tower_yaw: float, robot_xy: tuple[float, float]
+    tower_xy: tuple[float, float],
+    tower_yaw: float,
+    robot_xy: tuple[float, float],
+    others: tuple[Disc, ...] = (),
+    distance: float = 0.45,
 ) -> float:
-    """Heading that faces the stack square-on from the side nearest the robot."""
+    """Heading that faces the stack square-on from the side nearest the robot, among the
+    faces whose standoff (``distance`` from the stack) is not crowded by another stack.
+
+    ``others`` are the other stacks' discs.  A face whose standoff comes within
+    :data:`CROWDED_GAP` of one is taken only when every face is crowded (then the one
+    with the most room).  Traced, Hanoi seed 1012 (nominal and DR, at b087536 and
+    9bb38ef): towers 0.94 m apart, the faces nearest the robot put both standoffs in the
+    gap between them, 0.34 m from the other stack's disc; turning there, a wrist hit the
+    other stack and the G1 fell.
+    """
     bearing = math.atan2(tower_xy[1] - robot_xy[1], tower_xy[0] - robot_xy[0])
     faces = [wrap_angle(tower_yaw + k * math.pi / 2) for k in range(4)]
-    return min(faces, key=lambda face: abs(wrap_angle(face - bearing)))
+
+    def room(face: float) -> float:
+        x = tower_xy[0] - distance * math.cos(face)
+        y = tower_xy[1] - distance * math.sin(face)
+        return min((math.dist((x, y), (ox, oy)) - r for ox, oy, r in others), default=math.inf)
+
+    roomy = [face for face in faces if room(face) >= CROWDED_GAP]
+    if not roomy:
+        return max(faces, key=room)
+    return min(roomy, key=lambda face: abs(wrap_angle(face - bearing)))
 
 
 def standoff_pose(
@@ -103,6 +132,7 @@ def standoff_pose(
     floor: bool = False,
     placing: bool = False,
     stack: tuple[Footprint, ...] = (),
+    others: tuple[Disc, ...] = (),
 ) -> tuple[float, float, float]:
     """Where to stand (x, y, yaw) to pick from or place on the stack at ``tower_xy``.
 
@@ -112,15 +142,17 @@ def standoff_pose(
     ``floor``: the box to pick or place is on the floor (to pick it, the robot stops
     :data:`FLOOR_ARRIVAL_MARGIN` short); ``placing``: it is set down; ``stack``: the
     boxes standing there as perceived, so one that sticks out towards the robot is
-    kept clear of (:func:`stack_extent`).
+    kept clear of (:func:`stack_extent`); ``others``: the other stacks, whose room decides
+    which face to stand at (:func:`approach_yaw`).
 
     Example::
 
         standoff_pose((2.0, 0.0), 0.0, 0.35, robot_xy=(0.0, 0.0))
         # (1.635, 0.0, 0.0): 0.365 m in front of the stack, facing it
     """
-    yaw = approach_yaw(tower_xy, tower_yaw, robot_xy)
     depth = box_size if isinstance(box_size, int | float) else max(box_size[0], box_size[1])
+    rough = standoff_distance(float(depth), body, floor, placing)
+    yaw = approach_yaw(tower_xy, tower_yaw, robot_xy, others, rough)
     depth = max(float(depth), stack_extent(stack, tower_xy, yaw))
     distance = standoff_distance(depth, body, floor, placing)
     if floor and not placing:

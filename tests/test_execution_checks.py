@@ -1,5 +1,7 @@
 """Preconditions, effects and grounding of ground actions over symbolic states."""
 
+import math
+
 import pytest
 
 from hanoi_tamp.execution.checks import apply_action, effect_failure, precondition_failure
@@ -117,3 +119,25 @@ def test_walk_to_a_stack_keeps_clear_of_a_bottom_box_set_down_short_of_its_tower
 def test_standoff_faces_the_stack():
     x, y, yaw = simple_standoff((2.0, 0.0), 0.0, (0.3, 0.3, 0.3), (0.0, 0.0))
     assert (x, y, yaw) == pytest.approx((1.6, 0.0, 0.0))
+
+
+def test_a_walk_to_a_stack_stands_at_a_face_another_stack_does_not_crowd():
+    from skills.standoff import CROWDED_GAP, standoff_pose
+
+    # l1 and l2 0.94 m apart (as in Hanoi seed 1012); the robot at l2's standoff facing l1.
+    s = SymbolicState(["b1", "b2"], {"l1": ["b2"], "l2": ["b1"]}, "l2", None, ["origin"])
+    boxes = {
+        "b1": BoxView("b1", (2.94, 0.0, 0.15), 0.0, (0.28, 0.28, 0.28)),
+        "b2": BoxView("b2", (2.0, 0.0, 0.15), 0.0, (0.30, 0.30, 0.30)),
+    }
+    locations = {"l1": (2.0, 0.0, 0.0), "l2": (2.94, 0.0, 0.0), "origin": (0.0, 0.0, 0.0)}
+    view = WorldView(0.0, s, (2.5, 0.0, math.pi), locations, boxes)
+    walk = A("locomotion", ("l2", "l1"))
+    x, y, yaw = ground(walk, view, [A("pickup", ("b2", "l1"))], standoff_pose).params["target"]
+    # The face towards the robot would put the pelvis in the gap, 0.29 m from b1's disc.
+    b1_disc = 0.5 * math.hypot(0.28, 0.28)
+    assert math.dist((x, y), (2.94, 0.0)) - b1_disc >= CROWDED_GAP
+    assert abs(math.cos(yaw)) < 1e-3  # a side face: turned a quarter from the nearest
+    # Without the other stack the nearest face is still the one taken.
+    alone = standoff_pose((2.0, 0.0), 0.0, 0.30, (2.5, 0.0))
+    assert abs(alone[2]) == pytest.approx(math.pi) and alone[0] > 2.0

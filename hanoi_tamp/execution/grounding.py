@@ -36,10 +36,10 @@ DEFAULT_BOX_SIZE = (0.30, 0.30, 0.30)  # m; stands in for a stack whose boxes ar
 Standoff = Callable[
     [tuple[float, float], float, tuple[float, float, float], tuple[float, float]], Pose2D
 ]
-"""``standoff(tower_xy, tower_yaw, box_size, robot_xy, floor=False, placing=False, stack=())
--> (x, y, yaw)``; ``floor``: the box picked or placed there is on the floor; ``placing``: one
-is set down there; ``stack``: the perceived footprints ``(x, y, yaw, size_x, size_y)`` of the
-boxes standing there."""
+"""``standoff(tower_xy, tower_yaw, box_size, robot_xy, floor=False, placing=False, stack=(),
+others=()) -> (x, y, yaw)``; ``floor``: the box picked or placed there is on the floor;
+``placing``: one is set down there; ``stack``: the perceived footprints ``(x, y, yaw, size_x,
+size_y)`` of the boxes standing there; ``others``: the other stacks' discs ``(x, y, radius)``."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,7 @@ def simple_standoff(
     floor: bool = False,
     placing: bool = False,
     stack: tuple = (),
+    others: tuple = (),
 ) -> Pose2D:
     """Stand ``0.25 m + half the box depth`` from the stack, facing it from the robot's side.
 
@@ -128,8 +129,25 @@ def goto_target(
     floor = len(stack) == 1
     robot_xy = view.robot_pose[:2]
     widest = _widest(view, stack)
-    pose = standoff((x, y), yaw, widest, robot_xy, floor=floor, placing=placing, stack=footprints)
+    others = _other_stacks(to, view)
+    pose = standoff(
+        (x, y), yaw, widest, robot_xy, floor=floor, placing=placing, stack=footprints, others=others
+    )
     return tuple(pose)
+
+
+def _other_stacks(to: str, view: WorldView) -> tuple[tuple[float, float, float], ...]:
+    """A disc ``(x, y, radius)`` round each perceived stack other than the one at ``to``."""
+    discs = []
+    for location, stack in view.state.towers.items():
+        seen = [view.boxes[b] for b in stack if b in view.boxes and b != view.state.holding]
+        if location == to or not seen:
+            continue
+        cx = sum(b.pos[0] for b in seen) / len(seen)
+        cy = sum(b.pos[1] for b in seen) / len(seen)
+        radius = max(math.dist((cx, cy), b.pos[:2]) + 0.5 * math.hypot(*b.size[:2]) for b in seen)
+        discs.append((cx, cy, radius))
+    return tuple(discs)
 
 
 def goto_anchor(to: str, view: WorldView) -> str | None:
