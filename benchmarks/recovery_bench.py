@@ -146,10 +146,15 @@ def check_dropout(disturbance, records, result) -> tuple[bool, str]:
     if missing := _not_applied(disturbance):
         return missing
     start = next(
-        r
-        for r in records
-        if r.type == "skill_start" and r.kind == "pickup" and r.time >= disturbance.applied_at
+        (
+            r
+            for r in records
+            if r.type == "skill_start" and r.kind == "pickup" and r.time >= disturbance.applied_at
+        ),
+        None,
     )
+    if start is None:
+        return False, "no Pickup started with the drop-out"
     end = next(
         (r for r in records if r.type == "skill_end" and r.invocation == start.invocation), None
     )
