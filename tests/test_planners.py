@@ -114,7 +114,7 @@ def test_a_time_limit_counts_the_search_not_the_planning_process_start():
 
 
 # A replan after a dropped box (seed 0, at 288 s); in-process pyperplan gave
-# 4-, 5- or 6-move plans for it depending on PYTHONHASHSEED.
+# plans of 4 to 6 moves for it, depending on PYTHONHASHSEED.
 REPLAN_AFTER_A_DROP = """(define (problem replan-after-a-drop) (:domain box-rearrangement)
   (:objects b1 b2 b3 - box l1 l2 l3 spot-b2 origin - location)
   (:init (robot-at l2) (holding b1) (on-floor b3 l1) (box-at b3 l1) (clear b3)
