@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hanoi_tamp.trace.schema import NoteRecord
+from hanoi_tamp.world.perception import yaw_of_quat
 
 if TYPE_CHECKING:
     from hanoi_tamp.backends.mujoco_backend import MujocoBackend
@@ -112,9 +113,7 @@ class PushPelvis(Disturbance):
         self.impulse, self.angle = impulse, angle
 
     def apply(self, backend: MujocoBackend) -> str:
-        w, x, y, z = backend.data.xquat[backend.index.base_body]
-        heading = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        direction = heading + self.angle
+        direction = yaw_of_quat(backend.data.xquat[backend.index.base_body]) + self.angle
         push = self.impulse * np.array([math.cos(direction), math.sin(direction), 0.0])
         backend.push(push)
         return f"pushed the pelvis {self.impulse:g} N·s at {math.degrees(self.angle):.0f}°"
