@@ -141,6 +141,26 @@ def test_fresh_instance_is_perceived_as_the_hanoi_start():
     assert perceived.state == SymbolicState.hanoi(3)
 
 
+def test_a_tower_with_a_stack_on_it_still_gives_pose_fixes():
+    # The tag lies on the marker beside the stack: a ray to the tower's centre meets the
+    # bottom box, one to the tag does not (when the test point was the centre, a robot
+    # among three covered towers went without a fix for 70 s: 14 cm of drift, Hanoi DR
+    # seed 1016, and a knee on the box it was to pick up).
+    instance = sample_instance(9)
+    start = instance.tower(instance.start_tower)
+    facing = instance.model_copy(update={"robot_start": (0.0, 0.0, math.atan2(start.y, start.x))})
+    backend = MujocoBackend(facing)
+    backend.reset()
+    truth = backend.ground_truth()
+    centre = np.array([start.x, start.y, 0.0])
+    assert backend._occluded(truth.camera_pos, centre, None)
+    assert np.linalg.norm(truth.tower_tags[start.name][:2] - centre[:2]) > max(
+        max(box.size[:2]) / 2 for box in instance.boxes
+    )
+    percept = backend.perceive()
+    assert percept.towers[start.name].visible and percept.localized
+
+
 def test_omniscient_perception_gives_the_hanoi_start_from_any_heading():
     backend = MujocoBackend(sample_instance(4), perception=PerceptionConfig(omniscient=True))
     backend.reset()

@@ -34,7 +34,7 @@ from hanoi_tamp.world.perception import (
     PerceptionConfig,
     TrueBox,
 )
-from hanoi_tamp.world.scene import HEAD_CAMERA, PHYSICS_DT, build_scene
+from hanoi_tamp.world.scene import HEAD_CAMERA, PHYSICS_DT, build_scene, tower_tag_point
 from wbc.signals import JointTargets, Proprioception
 
 log = logging.getLogger(__name__)
@@ -253,6 +253,7 @@ class MujocoBackend:
             camera_quat=camera_quat,
             boxes=boxes,
             towers={t.name: (t.x, t.y, t.yaw) for t in self.instance.towers},
+            tower_tags={t.name: tower_tag_point(t.x, t.y, t.yaw) for t in self.instance.towers},
         )
 
     def perceive(self) -> Percept:

@@ -109,7 +109,10 @@ class GroundTruth:
     camera_pos: np.ndarray  # (3,)
     camera_quat: np.ndarray  # (4,)
     boxes: dict[str, TrueBox]
-    towers: dict[str, tuple[float, float, float]]  # x, y, yaw of each tower's floor tag
+    towers: dict[str, tuple[float, float, float]]  # x, y, yaw of each tower (its centre)
+    # world point of each tower's tag (on its marker, beside the stack); a tower missing
+    # here shows its tag at its centre on the floor
+    tower_tags: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 # --- configuration ------------------------------------------------------------------------
@@ -264,11 +267,10 @@ class Perception:
 
     Rules:
 
-    * A tag is detected when its centre (a box's centre; a tower's floor point) is within
+    * A tag is detected when its centre (a box's centre; a tower's tag on its floor marker,
+      beside the stack, see :attr:`GroundTruth.tower_tags`) is within
       ``[min_range, max_range]`` of the camera, inside the pinhole field of view, not
-      occluded, and not dropped out.  Tower tags are taken to sit on markers around the
-      tower's base, so a tower covered by a stack still counts as seen when its point is in
-      view and unoccluded.  ``omniscient`` skips all of these tests.
+      occluded, and not dropped out.  ``omniscient`` skips all of these tests.
     * Between updates the believed base pose integrates the true planar displacement (in the
       previous base frame) plus odometry noise.  When a tower tag is detected, the closest
       detected tower gives a pose fix: the true pose plus that tag's noise.  The robot's
@@ -417,7 +419,8 @@ class Perception:
         tower_hits: dict[str, float] = {}
         for name in sorted(truth.towers):
             x, y, _ = truth.towers[name]
-            distance = self._detect(truth, np.array([x, y, 0.0]), None, dropouts)
+            tag = truth.tower_tags.get(name, np.array([x, y, 0.0]))
+            distance = self._detect(truth, tag, None, dropouts)
             if distance is not None:
                 tower_hits[name] = distance
 

@@ -25,6 +25,10 @@ PHYSICS_DT = 0.002  # 500 Hz: the lowest rate the issue allows; PD stays stable 
 NOSLIP_ITERATIONS = 10  # of MuJoCo's noslip solver: held boxes do not creep (build_spec)
 MARKER_HALF = 0.22  # tower marker half side, m (wider than the largest box)
 TAG_HALF = 0.06  # tag half side, m
+# m from a tower's centre to its tag's, along the tower's -x (towards the workspace centre):
+# outside the footprint of any box, so a tower with a stack on it still shows its tag
+TAG_OFFSET = MARKER_HALF + TAG_HALF + 0.02
+TAG_HEIGHT = 0.002  # m, the tag's white centre above the floor
 STACK_GAP = 0.001  # boxes are created this far apart and settle onto each other
 START_PLATFORM = "start_platform"  # geom name of the optional platform under the start stack
 PLATFORM_INSET = 0.04  # m the platform's footprint is smaller than the bottom box, per side
@@ -108,7 +112,7 @@ def _add_tower_marker(spec: mujoco.MjSpec, name: str, x: float, y: float, yaw: f
     )
     # A tag on the marker's inner edge (towards the workspace centre): black
     # square, white centre; the perception model treats it as an AprilTag.
-    tag_x = -(MARKER_HALF + TAG_HALF + 0.02)
+    tag_x = -TAG_OFFSET
     marker.add_geom(
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[TAG_HALF, TAG_HALF, 0.0015],
@@ -119,11 +123,16 @@ def _add_tower_marker(spec: mujoco.MjSpec, name: str, x: float, y: float, yaw: f
     marker.add_geom(
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[TAG_HALF / 2, TAG_HALF / 2, 0.002],
-        pos=[tag_x, 0, 0.002],
+        pos=[tag_x, 0, TAG_HEIGHT],
         rgba=[0.95, 0.95, 0.95, 1],
         **visual,
     )
     marker.add_site(name=f"tower_{name}", pos=[0, 0, 0], size=[0.01, 0.01, 0.01], group=4)
+
+
+def tower_tag_point(x: float, y: float, yaw: float) -> np.ndarray:
+    """World point of the centre of the tag on the marker of a tower at (x, y, yaw)."""
+    return np.array([x - TAG_OFFSET * np.cos(yaw), y - TAG_OFFSET * np.sin(yaw), TAG_HEIGHT])
 
 
 def _add_box(spec: mujoco.MjSpec, box: BoxSpec, pos: np.ndarray, yaw: float, color) -> None:
