@@ -448,6 +448,26 @@ def pickup_truth(ep: Episode, box: str, start_z: float) -> dict:
         "support": support.kind,
         "on_platform": support.on_platform,
         "tilt_deg": math.degrees(ep.tilt(box)),
+        **grip_geometry(ep, box),
+    }
+
+
+def grip_geometry(ep: Episode, box: str) -> dict:
+    """Where the held box's centre is from the hands' (cm, yaw-only base frame): ahead of
+    them and below them.  A box gripped behind its centre turns in the hands until its
+    centre hangs under them."""
+    hands = ep.obs.diagnostics.hands
+    if set(hands) != {"left", "right"}:
+        return {}
+    x, y, yaw = ep.base_pose()
+    base_z = float(ep.data.xpos[ep.index.base_body][2])
+    pos = ep.box_pos(box)
+    dx, dy = pos[0] - x, pos[1] - y
+    ahead = math.cos(yaw) * dx + math.sin(yaw) * dy
+    mean = np.mean([np.asarray(h, float) for h in hands.values()], axis=0)
+    return {
+        "box_ahead_of_hands_cm": float(100 * (ahead - mean[0])),
+        "box_below_hands_cm": float(100 * (base_z + mean[2] - pos[2])),
     }
 
 
@@ -718,6 +738,8 @@ def pickup_and_carry(ep: Episode, box: str, tower, record: dict, to_place: bool 
     run = run_arrival(ep, GoToWithBox(), params, target, held=box)
     still_held = ep.support(box).kind == "held"
     run["truth"]["box_held"] = still_held
+    # A box that turned in the grip on the way lands on an edge when set down and tips.
+    run["truth"]["tilt_deg"] = math.degrees(ep.tilt(box))
     if not still_held:
         run["truth"]["success"] = False
         run["truth"]["failed"].append("box_held")

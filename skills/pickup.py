@@ -93,6 +93,12 @@ class PickupConfig:
     # hands (pickup-floor, 10 + 10 trials: 9 + 6 picked at 0.03 m, 7 + 4 at 0.12 m)
     raise_height_floor: float = 0.03
     lift_time: float = 5.0  # s to stand up with the box and draw it in
+    # m ahead of the pelvis the hands come in to while standing up with a box taken in a
+    # squat, in step with the rise: the shoulders go back as the torso straightens, and
+    # hands left where they gripped (0.49 m) ended the rise at full stretch, the elbows
+    # straight; the squeeze went, the forearms held the box and it turned 37-53° in the
+    # grip (skill bench carry-middle, seeds 1 and 2)
+    squeeze_reach: float = 0.43
     lift_check: float = 0.03  # m the box must rise to count as lifted
     timeout: float = 40.0
 
@@ -313,7 +319,10 @@ class Pickup(ManipulationSkill):
             else:
                 # Below it (a floor box): the box comes up with the body, not ahead of it.
                 z = z0 + rise * (z1 - z0)
-            hands[side] = (x0 + draw * (x1 - x0), y0 + draw * (y1 - y0), z)
+            x = x0 + draw * (x1 - x0)
+            if not start.hinged:
+                x = min(x, x0 - rise * max(0.0, x0 - max(cfg.squeeze_reach, x1)))
+            hands[side] = (x, y0 + draw * (y1 - y0), z)
         height = start.base_height + rise * (self.body.nominal_height - start.base_height)
         return Directive(
             stand=True,

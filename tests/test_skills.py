@@ -866,6 +866,24 @@ def test_pickup_lift_brings_a_floor_box_up_with_the_body_not_ahead_of_it():
     assert heights[1] == pytest.approx(pickup.grip.carry_height)  # up with the body
 
 
+def test_pickup_lift_draws_a_squat_taken_box_in_as_the_body_rises():
+    # A mid-stack box gripped 0.49 m ahead in the squat: the hands are in to the squeeze
+    # reach when the body is up, not at full stretch until the draw-in.
+    pickup = Pickup()
+    pickup.posture = posture_for(0.48, G1_BODY, 0.30)
+    assert not pickup.posture.hinged
+    pickup.grasp = BoxGrasp(np.array([0.49, 0.0, 0.48]), 0.0, 0.30, 0.30, 0.30)
+    pickup.palm_pitch = pickup.grip.palm_pitch_squat  # as _phase_perceive sets it
+    pickup._enter("lift", _obs(t=10.0))
+    ahead = []
+    for share in (0.02, 0.25, 0.45):
+        hands = pickup._phase_lift(_obs(t=10.0 + share * pickup.config.lift_time)).hands
+        ahead.append(hands["left"][0])
+    assert ahead[0] == pytest.approx(0.49, abs=0.005)  # still where the hands took it
+    assert ahead[0] > ahead[1] > ahead[2]
+    assert ahead[2] == pytest.approx(pickup.config.squeeze_reach, abs=0.002)  # up: drawn in
+
+
 def test_place_after_an_approach_takes_a_target_the_hands_just_reach():
     held = BoxObservation("b1", np.array([0.4, 0.0, 0.90]), 0.0, np.full(3, 0.30))
     place = Place()
