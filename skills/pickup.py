@@ -96,8 +96,8 @@ class PickupConfig:
     # m ahead of the pelvis the hands come in to while standing up with a box taken in a
     # squat, in step with the rise: the shoulders go back as the torso straightens, and
     # hands left where they gripped (0.49 m) ended the rise at full stretch, the elbows
-    # straight; the squeeze went, the forearms held the box and it turned 37-53° in the
-    # grip (skill bench carry-middle, seeds 1 and 2)
+    # straight; the squeeze went, the forearms held the box and it turned 28-44° in the
+    # grip (skill bench carry-middle, seeds 1 and 2, nominal and DR)
     squeeze_reach: float = 0.43
     lift_check: float = 0.03  # m the box must rise to count as lifted
     timeout: float = 40.0
@@ -320,8 +320,9 @@ class Pickup(ManipulationSkill):
                 # Below it (a floor box): the box comes up with the body, not ahead of it.
                 z = z0 + rise * (z1 - z0)
             x = x0 + draw * (x1 - x0)
-            if not start.hinged:
-                x = min(x, x0 - rise * max(0.0, x0 - max(cfg.squeeze_reach, x1)))
+            inner = max(cfg.squeeze_reach, x1)
+            if not start.hinged and x0 > inner:
+                x = min(x, x0 + rise * (inner - x0))  # in with the rise, not after it
             hands[side] = (x, y0 + draw * (y1 - y0), z)
         height = start.base_height + rise * (self.body.nominal_height - start.base_height)
         return Directive(

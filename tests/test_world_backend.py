@@ -130,13 +130,18 @@ def test_monitor_detects_hanoi_rule_violation_by_support():
     assert any(event.kind == "rule_violation" for event in backend.events)
 
 
-def test_fresh_instance_is_perceived_as_the_hanoi_start():
-    instance = sample_instance(9)
+def facing_start_tower(seed: int) -> MujocoBackend:
+    """A reset backend whose robot faces the start tower, as it does looking for the boxes."""
+    instance = sample_instance(seed)
     start = instance.tower(instance.start_tower)
-    # Face the start tower, as the robot does when it looks for the boxes.
     facing = instance.model_copy(update={"robot_start": (0.0, 0.0, math.atan2(start.y, start.x))})
     backend = MujocoBackend(facing)
     backend.reset()
+    return backend
+
+
+def test_fresh_instance_is_perceived_as_the_hanoi_start():
+    backend = facing_start_tower(9)
     perceived = symbolic_state_from_percept(backend.perceive())
     assert perceived.state == SymbolicState.hanoi(3)
 
@@ -146,11 +151,9 @@ def test_a_tower_with_a_stack_on_it_still_gives_pose_fixes():
     # bottom box, one to the tag does not (when the test point was the centre, a robot
     # among three covered towers went without a fix for 70 s: 14 cm of drift, Hanoi DR
     # seed 1016, and a knee on the box it was to pick up).
-    instance = sample_instance(9)
+    backend = facing_start_tower(9)
+    instance = backend.instance
     start = instance.tower(instance.start_tower)
-    facing = instance.model_copy(update={"robot_start": (0.0, 0.0, math.atan2(start.y, start.x))})
-    backend = MujocoBackend(facing)
-    backend.reset()
     truth = backend.ground_truth()
     centre = np.array([start.x, start.y, 0.0])
     assert backend._occluded(truth.camera_pos, centre, None)

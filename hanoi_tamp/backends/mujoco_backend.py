@@ -96,6 +96,9 @@ class MujocoBackend:
         # Perception draws from its own stream so turning it on or off leaves physics alone.
         self._perception_rng = np.random.default_rng([seed, 7])
         self.perception = Perception(self.perception_config, self._perception_rng, self._occluded)
+        # Towers do not move: their poses and tag points are fixed for the episode.
+        self._towers = {t.name: (t.x, t.y, t.yaw) for t in instance.towers}
+        self._tower_tags = {t.name: tower_tag_point(t.x, t.y, t.yaw) for t in instance.towers}
         self._kd = self.robot.kd
         self._limits = self.robot.torque_limits
         self._pending: deque[tuple[float, JointTargets]] = deque()
@@ -252,8 +255,8 @@ class MujocoBackend:
             camera_pos=camera_pos,
             camera_quat=camera_quat,
             boxes=boxes,
-            towers={t.name: (t.x, t.y, t.yaw) for t in self.instance.towers},
-            tower_tags={t.name: tower_tag_point(t.x, t.y, t.yaw) for t in self.instance.towers},
+            towers=self._towers,
+            tower_tags=self._tower_tags,
         )
 
     def perceive(self) -> Percept:
