@@ -86,7 +86,12 @@ class PickupConfig:
     reach_time: float = 1.5  # s to bring the open hands level with the box's centre
     squeeze_time: float = 1.5  # s to close the hands and let the grip settle
     raise_time: float = 1.5  # s to raise the squeezed box off its support
-    raise_height: float = 0.12  # m the hands rise before drawing the box in (the box lags them)
+    # m the hands rise before drawing the box in (the box lags them).  At 0.12 a heavy box
+    # (2.4-3 kg) slid 4-5 cm down the rising hands onto the forearms and turned 6-20° top
+    # forwards (Hanoi seed 0's b1 then met a knee being set down and tipped over); at
+    # 0.08: 3-5° (stack-top pickups, skill bench goto-with-box seeds 0, 1, 6, 7, nominal
+    # and DR), boxes under 1 kg 0.5-1.5° either way
+    raise_height: float = 0.08
     # the same for a floor box, taken in the hip hinge: there is nothing below to drag it
     # across, and raised 0.12 m its top met the bent-over shoulders and elbows (57-115 N
     # traced, skill bench pickup-floor seeds 2 and 3), which pushed it sideways out of the
