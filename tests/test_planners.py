@@ -138,3 +138,13 @@ def test_a_plan_does_not_depend_on_the_callers_hash_seed(tmp_path):
         done = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
         plans.add(done.stdout)
     assert len(plans) == 1
+
+
+def test_a_planning_process_that_is_not_ready_in_time_says_so(monkeypatch):
+    from hanoi_tamp.planning import engine_process
+
+    monkeypatch.setattr(engine_process, "STARTUP_TIMEOUT", 0.001)
+    child = engine_process.EngineProcess()
+    with pytest.raises(engine_process.EngineProcessError, match=r"did not get ready within"):
+        child.request({"engine": "pyperplan"}, timeout=1.0)
+    assert child._process is None  # stopped, so the next request starts a fresh one

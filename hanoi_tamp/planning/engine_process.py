@@ -68,7 +68,12 @@ class EngineProcess:
         try:
             ready = self._replies.get(timeout=STARTUP_TIMEOUT)
         except queue.Empty:
-            ready = None
+            # Seen on a machine whose cores were busy with other work at a higher priority
+            self.close()
+            raise EngineProcessError(
+                f"the planning process did not get ready within {STARTUP_TIMEOUT:.0f} s "
+                "(is the machine overloaded?)"
+            ) from None
         if ready is None or json.loads(ready).get("status") != "ready":
             tail = self._stderr_tail()
             self.close()
