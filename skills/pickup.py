@@ -87,14 +87,6 @@ class PickupConfig:
     squeeze_time: float = 1.5  # s to close the hands and let the grip settle
     raise_time: float = 1.5  # s to raise the squeezed box off its support
     raise_height: float = 0.12  # m the hands rise before drawing the box in (the box lags them)
-    # the same for a box gripped above the pelvis (a stack's top box).  Raised 0.12 m there,
-    # heavy boxes (2.4-3 kg) slid 4-5 cm down the rising hands onto the forearms and turned
-    # 6-20° top forwards (Hanoi seed 0's b1 then met a knee being set down and tipped over);
-    # raised 0.08 m, 3-5° (skill bench goto-with-box seeds 0, 1, 6, 7, nominal and DR), boxes
-    # under 1 kg 0.5-1.5° either way.  A box gripped below the pelvis (a stack's middle box,
-    # taken in a squat) keeps 0.12 m: at 0.08 it was drawn in closer over the box below, and
-    # in Hanoi b2 came up tilted and tipped over when set down twice in 10 nominal episodes
-    raise_height_high: float = 0.08
     # the same for a floor box, taken in the hip hinge: there is nothing below to drag it
     # across, and raised 0.12 m its top met the bent-over shoulders and elbows (57-115 N
     # traced, skill bench pickup-floor seeds 2 and 3), which pushed it sideways out of the
@@ -169,9 +161,7 @@ class Pickup(ManipulationSkill):
     def _raise_height(self) -> float:
         """How far the hands raise the squeezed box off its support (m)."""
         cfg = self.config
-        if self.posture.hinged:
-            return cfg.raise_height_floor
-        return cfg.raise_height_high if self.posture.hand_z > 0.0 else cfg.raise_height
+        return cfg.raise_height_floor if self.posture.hinged else cfg.raise_height
 
     # --- phases ---------------------------------------------------------------
     def _phase_perceive(self, obs: Observation) -> Directive:

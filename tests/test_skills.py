@@ -573,16 +573,12 @@ def test_pickup_squats_no_lower_than_its_limit_for_a_stacks_middle_box():
     assert heights[0.62] == pytest.approx(0.62)
 
 
-def test_pickup_raises_a_floor_box_and_a_stack_top_less_than_a_box_taken_in_a_squat():
-    pickup = Pickup(
-        PickupConfig(raise_height=0.12, raise_height_floor=0.03, raise_height_high=0.08)
-    )
+def test_pickup_raises_a_floor_box_less_than_a_stacked_one():
+    pickup = Pickup(PickupConfig(raise_height=0.12, raise_height_floor=0.03))
     pickup.posture = posture_for(0.14, G1_BODY, 0.26)  # a floor box: hip hinge
     assert pickup.posture.hinged and pickup._raise_height == pytest.approx(0.03)
-    pickup.posture = posture_for(0.48, G1_BODY, 0.30)  # a stack's middle box: squat
-    assert pickup.posture.hand_z < 0.0 and pickup._raise_height == pytest.approx(0.12)
-    pickup.posture = posture_for(0.79, G1_BODY, 0.28)  # a three-box stack's top: above the pelvis
-    assert pickup.posture.hand_z > 0.0 and pickup._raise_height == pytest.approx(0.08)
+    pickup.posture = posture_for(0.48, G1_BODY, 0.30)  # on a stack: squat
+    assert not pickup.posture.hinged and pickup._raise_height == pytest.approx(0.12)
 
 
 def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
