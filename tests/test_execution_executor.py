@@ -251,6 +251,25 @@ def test_unseen_boxes_at_the_start_make_the_robot_look_around():
     assert result.skills[0].action == "(locomotion here look)"
 
 
+class _BlindToTheTop(_NearSighted):
+    """Never sees b1 (a tall stack's top box above the camera's view), the rest facing l1."""
+
+    def perceive(self):
+        from hanoi_tamp.world.symbolic import PerceptionError
+
+        super().perceive()  # raises while the robot does not face l1
+        raise PerceptionError("boxes ['b1'] have never been seen")
+
+
+def test_a_box_still_unseen_after_looking_around_is_the_reason_given():
+    world = _BlindToTheTop.from_instance(INSTANCE)
+    goal = EpisodeGoal.from_problem(hanoi_problem(3))
+    result = Executor(world, goal, symbolic_skills(world)).run()
+    assert not result.success
+    assert "['b1']" in result.reason and "b2" not in result.reason
+    assert result.skills and result.skills[0].action == "(locomotion here look)"
+
+
 def test_a_place_that_let_go_and_then_failed_leaves_the_hands_empty():
     from types import SimpleNamespace
 
@@ -266,3 +285,30 @@ def test_a_place_that_let_go_and_then_failed_leaves_the_hands_empty():
         running = RunningSkill(SimpleNamespace(released=released), call, 0.0, 60.0, 1)
         executor.ctx.end_skill(running, "failure", "box b1 came to rest 7 cm from the target")
         assert world.held_box == held_after
+
+
+def test_looking_around_with_physics_turns_first_then_walks_up_to_each_seen_stack():
+    # A tall stack's top box is above the head camera's view from afar: after turning to
+    # every tower, the robot walks to the standoff of each tower with boxes seen on it.
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from hanoi_tamp.execution.session_world import SessionWorld
+    from hanoi_tamp.world.perception import BoxBelief, TowerBelief
+
+    towers = {
+        "l1": TowerBelief("l1", 2.0, 0.0, 0.0, 0.0, True),
+        "l2": TowerBelief("l2", 0.0, 2.0, 0.0, 0.0, True),
+    }
+    seen = BoxBelief(
+        "b4", np.array([2.0, 0.0, 0.17]), np.array([1.0, 0, 0, 0]), np.full(3, 0.34), 0.0, True
+    )
+    percept = SimpleNamespace(base_pose_2d=(0.0, 0.0, 0.0), towers=towers, boxes={"b4": seen})
+    world = SessionWorld(SimpleNamespace(percept=percept))
+    targets = list(world.look_targets())
+    assert [t[:2] for t in targets[:2]] == [(0.0, 0.0), (0.0, 0.0)]  # turns in place
+    assert [round(t[2], 3) for t in targets[:2]] == [0.0, round(math.pi / 2, 3)]
+    assert len(targets) == 3  # only l1 has a stack seen on it
+    x, y, yaw = targets[2]
+    assert 0.3 < 2.0 - x < 0.6 and abs(y) < 1e-9 and abs(yaw) < 1e-9  # its standoff, facing it

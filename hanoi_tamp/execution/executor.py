@@ -232,9 +232,12 @@ class ExecutionContext:
             if view is not None:
                 return view
             if self.world.time - since >= self.config.perception_wait:
-                view = self.look_around() if look_around else None
-                if view is not None:
-                    return view
+                if look_around:
+                    view = self.look_around()
+                    if view is not None:
+                        return view
+                    # Say what is still missing after looking, not what was before it
+                    _, problem = self.try_perceive()
                 raise EpisodeEnded(problem)
             self.idle()
 

@@ -21,6 +21,7 @@ from hanoi_tamp.world.symbolic import symbolic_state_from_percept
 
 HELD_MAX_DISTANCE = 0.8  # m, base to box centre (xy) for a box still in the hands
 HELD_MIN_BOTTOM = 0.2  # m, the held box's bottom face above the floor
+STACK_RADIUS = 0.2  # m from a tower's centre within which a seen box stands on it
 LOOK_DOWN_PITCH = 0.4  # rad of torso pitch to look at the floor in front of the feet
 
 
@@ -99,11 +100,45 @@ class SessionWorld:
 
         return Directive(stand=True, base_pitch=LOOK_DOWN_PITCH)
 
-    def look_targets(self) -> list[tuple[float, float, float]]:
-        """Poses that turn the robot, where it stands, towards each tower (from the prior map)."""
-        x, y, _ = self.session.percept.base_pose_2d
-        towers = self.session.percept.towers.values()
-        return [(x, y, math.atan2(t.y - y, t.x - x)) for t in towers]
+    def look_targets(self):
+        """Poses to look for unseen boxes from, one at a time (a generator: each is worked
+        out from what has been seen by the time it is asked for).
+
+        First the robot turns where it stands towards each tower (from the prior map); then
+        it walks to the standoff of each tower with a stack seen on it.  A tall stack's top
+        is above the head camera's view from afar: the G1's camera looks 0.8 rad down with
+        a 0.6 rad half-angle, so from the start, 2.1 m away, a four-box stack's top box (its
+        centre 1.09 m up, Hanoi 4 seed 0) sat 40° above the optical axis and was never seen;
+        at a standoff, 0.45 m away, 29°.
+        """
+        from skills.standoff import standoff_pose
+
+        percept = self.session.percept
+        x, y, _ = percept.base_pose_2d
+        for t in list(percept.towers.values()):
+            yield (x, y, math.atan2(t.y - y, t.x - x))
+        percept = self.session.percept
+        for t in list(percept.towers.values()):
+            stack = [
+                b
+                for b in percept.boxes.values()
+                if math.dist(b.pos[:2], (t.x, t.y)) <= STACK_RADIUS
+            ]
+            if not stack:
+                continue
+            footprints = tuple(
+                (
+                    float(b.pos[0]),
+                    float(b.pos[1]),
+                    yaw_of_quat(b.quat),
+                    float(b.size[0]),
+                    float(b.size[1]),
+                )
+                for b in stack
+            )
+            widest = max(max(f[3], f[4]) for f in footprints)
+            here = percept.base_pose_2d
+            yield standoff_pose((t.x, t.y), t.yaw, widest, (here[0], here[1]), stack=footprints)
 
     def perceive(self) -> WorldView:
         percept = self.session.percept
