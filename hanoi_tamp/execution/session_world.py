@@ -117,7 +117,7 @@ class SessionWorld:
         x, y, _ = percept.base_pose_2d
         for t in list(percept.towers.values()):
             yield (x, y, math.atan2(t.y - y, t.x - x))
-        percept = self.session.percept
+        percept = self.session.percept  # a new one since the turns: what they saw
         for t in list(percept.towers.values()):
             stack = [
                 b
