@@ -304,8 +304,14 @@ def test_looking_around_with_physics_turns_first_then_walks_up_to_each_seen_stac
     seen = BoxBelief(
         "b4", np.array([2.0, 0.0, 0.17]), np.array([1.0, 0, 0, 0]), np.full(3, 0.34), 0.0, True
     )
-    percept = SimpleNamespace(base_pose_2d=(0.0, 0.0, 0.0), towers=towers, boxes={"b4": seen})
-    world = SessionWorld(SimpleNamespace(percept=percept))
+    percept = SimpleNamespace(
+        base_pose_2d=(0.0, 0.0, 0.0),
+        base_pos=np.zeros(3),
+        towers=towers,
+        boxes={"b4": seen},
+        known_boxes=["b1", "b2", "b3", "b4"],
+    )
+    world = SessionWorld(SimpleNamespace(percept=percept, held_box=None))
     targets = list(world.look_targets())
     assert [t[:2] for t in targets[:2]] == [(0.0, 0.0), (0.0, 0.0)]  # turns in place
     assert [round(t[2], 3) for t in targets[:2]] == [0.0, round(math.pi / 2, 3)]

@@ -21,7 +21,6 @@ from hanoi_tamp.world.symbolic import symbolic_state_from_percept
 
 HELD_MAX_DISTANCE = 0.8  # m, base to box centre (xy) for a box still in the hands
 HELD_MIN_BOTTOM = 0.2  # m, the held box's bottom face above the floor
-STACK_RADIUS = 0.2  # m from a tower's centre within which a seen box stands on it
 LOOK_DOWN_PITCH = 0.4  # rad of torso pitch to look at the floor in front of the feet
 
 
@@ -118,27 +117,20 @@ class SessionWorld:
         for t in list(percept.towers.values()):
             yield (x, y, math.atan2(t.y - y, t.x - x))
         percept = self.session.percept  # a new one since the turns: what they saw
-        for t in list(percept.towers.values()):
-            stack = [
-                b
-                for b in percept.boxes.values()
-                if math.dist(b.pos[:2], (t.x, t.y)) <= STACK_RADIUS
-            ]
-            if not stack:
-                continue
+        # The stacks as the planner's state would have them, leaving out what is unseen
+        seen = symbolic_state_from_percept(
+            percept, holding=self._still_held(percept), allow_unseen=True, allow_unplaced=True
+        ).state
+        for name, stack in seen.towers.items():
+            if name not in percept.towers or not stack:
+                continue  # a spot off the towers, or an empty tower
+            tower, boxes = percept.towers[name], [percept.boxes[b] for b in stack]
             footprints = tuple(
-                (
-                    float(b.pos[0]),
-                    float(b.pos[1]),
-                    yaw_of_quat(b.quat),
-                    float(b.size[0]),
-                    float(b.size[1]),
-                )
-                for b in stack
+                (b.pos[0], b.pos[1], yaw_of_quat(b.quat), b.size[0], b.size[1]) for b in boxes
             )
             widest = max(max(f[3], f[4]) for f in footprints)
-            here = percept.base_pose_2d
-            yield standoff_pose((t.x, t.y), t.yaw, widest, (here[0], here[1]), stack=footprints)
+            x, y, _ = percept.base_pose_2d
+            yield standoff_pose((tower.x, tower.y), tower.yaw, widest, (x, y), stack=footprints)
 
     def perceive(self) -> WorldView:
         percept = self.session.percept
