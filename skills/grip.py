@@ -53,6 +53,8 @@ class GripConfig:
     """hand height above the pelvis while carrying (measured on stack-top pickups, truth
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
     lower, the box tilted in the grip and rested on the box below)."""
+    carry_height_hinge: float = 0.20
+    """the same for a box taken with a hip hinge (off the floor)."""
     palm_pitch: float | None = 1.2
     """rad the hands' long axes point below horizontal whenever they reach for, hold or set
     down a box taken with a hip hinge (a box on the floor; the controller's ``palms``;
@@ -115,16 +117,25 @@ def carry_directive(
     return Directive(hands=hands, palms=palms_for(hands, grip, pitch), **components)
 
 
+def taken_hinged(grip: GripConfig, pitch: float | None = None) -> bool:
+    """A box held at palm ``pitch`` (by default the grip's) was taken with a hip hinge."""
+    return grip.palm_pitch is not None and pitch in (None, grip.palm_pitch)
+
+
 def carry_forward(grip: GripConfig, pitch: float | None = None) -> float:
     """How far ahead of the pelvis the hands carry a box held at palm ``pitch`` (by default
     the grip's, the hip hinge's)."""
-    hinged = grip.palm_pitch is not None and pitch in (None, grip.palm_pitch)
-    return grip.carry_forward_hinge if hinged else grip.carry_forward
+    return grip.carry_forward_hinge if taken_hinged(grip, pitch) else grip.carry_forward
+
+
+def carry_height(grip: GripConfig, pitch: float | None = None) -> float:
+    """How high above the pelvis the hands carry a box held at palm ``pitch``."""
+    return grip.carry_height_hinge if taken_hinged(grip, pitch) else grip.carry_height
 
 
 def hold_hands(width: float, grip: GripConfig, pitch: float | None = None) -> dict:
     """The carrying hand targets for a box ``width`` wide held at palm ``pitch``."""
-    return squeeze_hands(width, carry_forward(grip, pitch), grip.carry_height, grip.squeeze)
+    return squeeze_hands(width, carry_forward(grip, pitch), carry_height(grip, pitch), grip.squeeze)
 
 
 def hand_separation(obs: Observation) -> float:

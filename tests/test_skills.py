@@ -863,7 +863,7 @@ def test_pickup_lift_brings_a_floor_box_up_with_the_body_not_ahead_of_it():
         hands = pickup._phase_lift(_obs(t=t)).hands
         heights.append(hands["left"][2] - pickup.servo.offset["left"][2])
     assert heights[0] < grip_z + 0.02  # 0.1 s in: still about where the hands took it
-    assert heights[1] == pytest.approx(pickup.grip.carry_height)  # up with the body
+    assert heights[1] == pytest.approx(pickup.grip.carry_height_hinge)  # up with the body
 
 
 def test_pickup_lift_draws_a_squat_taken_box_in_as_the_body_rises():
