@@ -526,20 +526,28 @@ def test_a_held_box_keeps_the_palm_pitch_it_was_taken_with():
     assert held_palm_pitch(_obs(), grip) == 1.2  # nothing measured: the hinge grip's
 
 
-def test_a_box_taken_with_the_hip_hinge_is_carried_further_ahead():
+def test_a_box_taken_with_the_hip_hinge_is_carried_further_ahead_and_lower():
     from skills.goto import GoToWithBox, GoToWithBoxParams
     from skills.grip import hold_hands
 
-    grip = GripConfig(palm_pitch=1.2, palm_pitch_squat=0.6, carry_forward_hinge=0.47)
-    assert hold_hands(0.3, grip, 1.2)["left"][0] == pytest.approx(0.47)
-    assert hold_hands(0.3, grip, 0.6)["left"][0] == pytest.approx(grip.carry_forward)
-    assert hold_hands(0.3, GripConfig(palm_pitch=None))["left"][0] == pytest.approx(0.40)
+    grip = GripConfig(
+        palm_pitch=1.2,
+        palm_pitch_squat=0.6,
+        carry_forward_hinge=0.47,
+        carry_height=0.20,
+        carry_height_hinge=0.10,
+    )
+    assert hold_hands(0.3, grip, 1.2)["left"] == pytest.approx((0.47, 0.08, 0.10))
+    assert hold_hands(0.3, grip, 0.6)["left"] == pytest.approx((grip.carry_forward, 0.08, 0.20))
+    no_pitch = hold_hands(0.3, GripConfig(palm_pitch=None))["left"]
+    assert no_pitch == pytest.approx((0.40, 0.08, GripConfig().carry_height))
     obs = _obs(hands={"left": np.zeros(3), "right": np.zeros(3)})
-    for measured, forward in ((1.15, 0.47), (0.62, grip.carry_forward)):
+    for measured, forward, height in ((1.15, 0.47, 0.10), (0.62, grip.carry_forward, 0.20)):
         obs.diagnostics.palm_pitch = {"left": measured, "right": measured}
         carry = GoToWithBox(grip=grip)
         carry.start(obs, GoToWithBoxParams((2.0, 0.0, 0.0), "b1", 0.3, 0.3))
-        assert carry.arms(obs)["hands"]["right"][0] == pytest.approx(forward)
+        hand = carry.arms(obs)["hands"]["right"]
+        assert (hand[0], hand[2]) == pytest.approx((forward, height))
 
 
 def test_pickup_takes_a_stacked_box_with_the_squat_pitch_and_a_floor_box_with_the_hinge_pitch():
