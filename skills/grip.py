@@ -53,15 +53,12 @@ class GripConfig:
     """hand height above the pelvis while carrying (measured on stack-top pickups, truth
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
     lower, the box tilted in the grip and rested on the box below)."""
-    carry_height_hinge: float = 0.10
-    """the same for a box taken with a hip hinge (off the floor).  At 0.20 the arms came up
-    with the hands level with a large box's upper part: the elbows closed on its top edges,
-    held it there (100-140 N) instead of the palms, and it turned on them, 10° after the
-    lift to 28-30° after a 35 s carry (traced, Hanoi DR seeds 1023 and 1028, move 4: the
-    box tipped over as it was set down and the G1 fell).  At 0.10 the wrists and palms
-    hold it and it stays within 5° (the same two moves placed upright); skill bench
-    floor-move seeds 0-7, tilt on arrival 8.2° nominal and 6.3° DR on average at 0.20,
-    6.5° and 6.0° at 0.10 (0.04: three of eight nominal Places failed)."""
+    carry_height_hinge: float = 0.20
+    """the same for a box taken with a hip hinge (off the floor).  Carried at 0.10 (tried),
+    a box met the top box of a two-box stack as the robot arrived to set it down there
+    (Hanoi seeds 1020-1029 nominal, move 7: 2 of the first 8 episodes complete, against 8
+    of 10 at 0.20); the hands come up lower only during the lift
+    (``PickupConfig.floor_rise_height``)."""
     palm_pitch: float | None = 1.2
     """rad the hands' long axes point below horizontal whenever they reach for, hold or set
     down a box taken with a hip hinge (a box on the floor; the controller's ``palms``;
