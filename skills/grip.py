@@ -54,11 +54,11 @@ class GripConfig:
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
     lower, the box tilted in the grip and rested on the box below)."""
     carry_height_hinge: float = 0.20
-    """the same for a box taken with a hip hinge (off the floor).  Carried at 0.10 (tried),
-    a box met the top box of a two-box stack as the robot arrived to set it down there
-    (Hanoi seeds 1020-1029 nominal, move 7: 2 of the first 8 episodes complete, against 8
-    of 10 at 0.20); the hands come up lower only during the lift
-    (``PickupConfig.floor_rise_height``)."""
+    """the same for a box taken with a hip hinge (off the floor).  Lower hands keep a large
+    box on the palms, not between the elbows, but measured worse in Hanoi: carried at
+    0.10 a box met the top box of a two-box stack as the robot arrived to set it down
+    there, and only risen to 0.10 during the lift it did no better (seeds 1020-1029: see
+    docs/skills.md, "A floor box on the elbows")."""
     palm_pitch: float | None = 1.2
     """rad the hands' long axes point below horizontal whenever they reach for, hold or set
     down a box taken with a hip hinge (a box on the floor; the controller's ``palms``;

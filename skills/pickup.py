@@ -100,14 +100,6 @@ class PickupConfig:
     # grip (skill bench carry-middle, seeds 1 and 2, nominal and DR)
     squeeze_reach: float = 0.43
     lift_check: float = 0.03  # m the box must rise to count as lifted
-    # m above the pelvis the hands come up to with a floor box (taken in the hip hinge)
-    # as the body rises; they go on to the carry height only as the box is drawn in.
-    # Brought straight up to the carry height (0.20 m), a large box's top edges ended
-    # between the elbows, which held it instead of the palms while it turned: 10° after
-    # the lift, 28-30° after a 35 s carry, and it tipped over when set down (traced,
-    # Hanoi DR seeds 1023 and 1028, move 4, b3 0.35 m tall).  Risen to 0.10 m first, the
-    # palms held it (60-75 N, the elbows touched nothing) and it was set down upright.
-    floor_rise_height: float = 0.10
     timeout: float = 40.0
 
 
@@ -325,10 +317,8 @@ class Pickup(ManipulationSkill):
                 # the pelvis rises under them.
                 z = max(z0 - rise * (self.body.nominal_height - start.base_height), z1)
             else:
-                # Below it (a floor box): the box comes up with the body, not ahead of it,
-                # and only then to the carry height.
-                z_up = min(z1, cfg.floor_rise_height) if start.hinged else z1
-                z = z0 + rise * (z_up - z0) + draw * (z1 - z_up)
+                # Below it (a floor box): the box comes up with the body, not ahead of it.
+                z = z0 + rise * (z1 - z0)
             x = x0 + draw * (x1 - x0)
             inner = max(cfg.squeeze_reach, x1)
             if not start.hinged and x0 > inner:
