@@ -331,6 +331,39 @@ def test_a_standing_gait_steps_where_the_dcm_goes_when_it_leaves_the_feet():
         assert state.phase == "stand" and gait._feet_together(width=True)
 
 
+def _width(gait) -> float:
+    from wbc.gait import rot_z
+
+    left, right = gait.feet["left"], gait.feet["right"]
+    return float(-(rot_z(left.yaw).T @ (right.xy - left.xy))[1])
+
+
+def test_a_stop_that_leaves_the_feet_too_wide_takes_another_step():
+    omega, walk = 3.6, np.array([0.2, 0.0, 0.0])
+    gait = _standing_gait()
+    for _ in range(150):
+        gait.update(0.01, walk, True, omega, np.zeros(2), None, np.zeros(2))
+    # Told to stop while a DCM error sideways (away from the stance foot) widens the steps.
+    widest, touchdowns, state = 0.0, 0, None
+    for _ in range(800):
+        side = 1.0 if gait.stance_side == "right" else -1.0  # towards the swing foot
+        # A DCM running off sideways beyond the ZMP's reach (error and excess alike): the
+        # step adjustment lands the foot 6 cm further out, short of a capture step.
+        remaining = max(gait.swing_duration - gait.phase_time, 0.0)
+        grown = 0.06 * np.exp(-omega * remaining)
+        error = np.array([0.0, side * grown]) if touchdowns < 1 else np.zeros(2)
+        state = gait.update(0.01, np.zeros(3), False, omega, error, error, np.zeros(2))
+        if state.touchdown:
+            touchdowns += 1
+            widest = max(widest, _width(gait)) if touchdowns == 1 else widest
+        if state.phase == "stand":
+            break
+    cfg = gait.config
+    assert widest > cfg.step_width + cfg.stop_width_margin
+    assert state.phase == "stand"
+    assert cfg.min_width <= _width(gait) <= cfg.step_width + cfg.stop_width_margin
+
+
 def test_a_walking_gait_keeps_both_feet_down_while_its_dcm_is_off_the_plan():
     omega, walk = 3.6, np.array([0.2, 0.0, 0.0])
 

@@ -66,6 +66,12 @@ class GaitConfig:
     # m of DCM error from the walking plan at the end of a double support beyond which the
     # next foot stays down until the DCM has settled (None: it always lifts)
     hold_error: float | None = 0.05
+    # m beyond step_width a stop may leave the feet apart; wider, the gait takes another
+    # step.  Traced (Hanoi nominal 1021, 1033, 1008): a turn in place ended with the feet
+    # 0.28 m apart (the step adjustment had widened its last step), and the walk that
+    # started from there ran its DCM off the first stance foot and fell
+    stop_width_margin: float = 0.02
+    max_width_steps: int = 2  # extra steps a stop takes for the width, then it takes any
     recovery_settle: float = 0.5  # s at least on both feet after a recovery step before
     recovery_settled_error: float = 0.02  # m of DCM error, the other foot joins
 
@@ -123,6 +129,7 @@ class Gait:
         self.target: FootPose | None = None
         self.lift_pose: FootPose | None = None
         self.stopping = False
+        self.width_steps = 0  # steps this stop has taken because the feet stood too wide
         self.recovering = False  # stepping because the DCM left the feet, not on command
         self.shift_duration = self.config.start_shift
         self.capture_step = False  # this step aims at where the DCM will be at touchdown
@@ -201,6 +208,7 @@ class Gait:
                 self.shift_duration = cfg.start_shift
         if self.phase == "stand" and walk and not waiting:
             self.phase, self.phase_time, self.stopping = "shift", 0.0, False
+            self.width_steps = 0
             self.recovering, self.shift_duration = False, cfg.start_shift
             # Step first with the foot on the side we move to: the sideways velocity, plus
             # what a turn moves the feet sideways (a slight left turn while stepping right
@@ -232,8 +240,8 @@ class Gait:
                 # single support could not hold.
                 self.capture_step = False
                 self.phase, self.phase_time = "stand", 0.0
-            elif self.stopping and self._feet_together():
-                self.phase, self.phase_time = "stand", 0.0
+            elif self.stopping and self._stopped():
+                self.phase, self.phase_time, self.width_steps = "stand", 0.0, 0
             elif _beyond(dcm_error, cfg.hold_error) and not self._must_recover(dcm_outside):
                 # Off the plan with the DCM still over both feet: stay on both until it
                 # has settled.  Lifting the next foot lifted the one the DCM was heading
@@ -315,13 +323,25 @@ class Gait:
             and np.hypot(*dcm_error) < cfg.recovery_settled_error
         )
 
-    def _feet_together(self, width: bool = False) -> bool:
-        """Side by side and parallel; with ``width``, also about a step width apart."""
+    def _feet_together(self, width: bool = False, margin: float = 0.05) -> bool:
+        """Side by side and parallel; with ``width``, also about a step width apart (at most
+        ``margin`` wider)."""
         cfg = self.config
         left, right = self.feet["left"], self.feet["right"]
         rel = rot_z(left.yaw).T @ (right.xy - left.xy)
-        apart = cfg.min_width - 0.01 <= -rel[1] <= cfg.step_width + 0.05
+        apart = cfg.min_width - 0.01 <= -rel[1] <= cfg.step_width + margin
         return abs(rel[0]) < 0.03 and abs(left.yaw - right.yaw) < 0.05 and (apart or not width)
+
+    def _stopped(self) -> bool:
+        """A stopping gait may stand: feet parallel and side by side, at about the step
+        width (or it has already stepped for the width as often as it may)."""
+        cfg = self.config
+        if not self._feet_together():
+            return False
+        if self._feet_together(width=True, margin=cfg.stop_width_margin):
+            return True
+        self.width_steps += 1
+        return self.width_steps > cfg.max_width_steps
 
     def _lift(self, velocity: np.ndarray) -> str:
         stance = self.stance_side
