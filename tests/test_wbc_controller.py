@@ -331,6 +331,25 @@ def test_a_standing_gait_steps_where_the_dcm_goes_when_it_leaves_the_feet():
         assert state.phase == "stand" and gait._feet_together(width=True)
 
 
+def test_a_capture_step_lands_where_it_was_aimed_as_it_began():
+    # The measured DCM running on during the swing (as the swing leg's own momentum moves
+    # it) does not drag the foot after it.
+    omega = 3.6
+    gait = _standing_gait()
+    dcm = np.array([0.16, 0.02])
+    outside = dcm - np.clip(dcm, [-0.08, -0.15], [0.07, 0.15])
+    aimed = None
+    for _ in range(100):
+        state = gait.update(0.01, np.zeros(3), False, omega, dcm - gait._dcm_ref, None, outside)
+        if gait.phase == "single":
+            aimed = aimed if aimed is not None else gait.target.xy.copy()
+            dcm = dcm + np.array([0.01, 0.0])  # 1 m/s forwards: far off the first aim
+        if state.touchdown:
+            break
+    assert state.touchdown and aimed is not None
+    assert np.allclose(gait.feet[state.touchdown].xy, aimed)
+
+
 def _width(gait) -> float:
     from wbc.gait import rot_z
 

@@ -71,6 +71,13 @@ class GaitConfig:
     # 0.28 m apart (the step adjustment had widened its last step), and the walk that
     # started from there ran its DCM off the first stance foot and fell
     stop_width_margin: float = 0.02
+    # Re-aim a capture step at the measured DCM every tick (True), or aim it once when it
+    # begins and hold that (False).  Re-aimed, the swing leg's own momentum moves the
+    # measured DCM the way the foot swings, which moves the target further: traced (Hanoi
+    # nominal 1008, a catch in a turn in place) the foot chased it 37 cm backwards and
+    # the G1 fell; aimed once it caught the DCM.  The push cases of wbc_bench (3 + 3
+    # seeds) came out the same either way
+    capture_reaim: bool = False
     max_width_steps: int = 2  # extra steps a stop takes for the width, then it takes any
     recovery_settle: float = 0.5  # s at least on both feet after a recovery step before
     recovery_settled_error: float = 0.02  # m of DCM error, the other foot joins
@@ -133,6 +140,7 @@ class Gait:
         self.recovering = False  # stepping because the DCM left the feet, not on command
         self.shift_duration = self.config.start_shift
         self.capture_step = False  # this step aims at where the DCM will be at touchdown
+        self.capture_aimed = False  # the capture step's target is set
         self.swing_duration = self.config.single_support
         self._dcm_ref = np.zeros(2)  # the reference given out last tick
 
@@ -220,7 +228,7 @@ class Gait:
             # joins once the robot has settled.
             self.phase, self.phase_time, self.stopping = "shift", 0.0, True
             self.recovering, self.shift_duration = True, cfg.recovery_shift
-            self.capture_step = True
+            self.capture_step, self.capture_aimed = True, False
             self.stance_side = self._capture_stance(self._dcm_ref + dcm_error)
         if self.phase in ("single", "double", "shift") and not walk:
             self.stopping = True
@@ -255,6 +263,7 @@ class Gait:
             # Walking, the DCM has run off the plan: this step catches it, and the robot
             # stands until it has settled before it walks on.
             self.capture_step = self.recovering = self.stopping = True
+            self.capture_aimed = False
         if self.phase == "single":
             # Re-aim the swing foot at the latest command while it is in the air, and step
             # where the measured DCM will be at touchdown (capture-point step adjustment).
@@ -264,7 +273,11 @@ class Gait:
             )
             remaining = max(self.swing_duration - self.phase_time, 0.0)
             if self.capture_step and dcm_error is not None:
-                target.xy = self._capture_point(self._dcm_ref + dcm_error, omega, remaining)
+                if cfg.capture_reaim or not self.capture_aimed:
+                    target.xy = self._capture_point(self._dcm_ref + dcm_error, omega, remaining)
+                    self.capture_aimed = True
+                else:
+                    target = self.target
             elif dcm_error is not None:
                 error = cfg.step_adjust * dcm_error
                 if dcm_excess is not None:
