@@ -54,19 +54,11 @@ class GripConfig:
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
     lower, the box tilted in the grip and rested on the box below)."""
     carry_height_hinge: float = 0.20
-    """the same for a box taken with a hip hinge (off the floor), unless it is wide (below).
-    Carried at 0.10 a narrower box met the top box of a two-box stack as the robot arrived
-    to set it down there (seeds 1020-1029: see docs/skills.md, "A floor box on the
-    elbows")."""
-    wide_box: float = 0.315
-    """m between the hands from which a box taken with a hip hinge is carried at
-    ``carry_height_hinge_wide``: about the G1's elbow spacing, so the elbows come down onto
-    its top edges (the large box of Humanoid Hanoi, 0.32-0.35 m)."""
-    carry_height_hinge_wide: float = 0.10
-    """the same for a wide box.  At 0.20 such a box came up between the elbows, not the
-    palms, turned on them to 28-30° in the carry and tipped over as it was set down (Hanoi
-    DR 1023, 1028, nominal 1036); at 0.10 it stayed on the palms and was set down upright.
-    In standard Hanoi the large box only moves floor to floor."""
+    """the same for a box taken with a hip hinge (off the floor).  Lower hands keep a large
+    box on the palms, not between the elbows, but measured worse in Hanoi: carried at
+    0.10 a box met the top box of a two-box stack as the robot arrived to set it down
+    there, and only risen to 0.10 during the lift it did no better (seeds 1020-1029: see
+    docs/skills.md, "A floor box on the elbows")."""
     palm_pitch: float | None = 1.2
     """rad the hands' long axes point below horizontal whenever they reach for, hold or set
     down a box taken with a hip hinge (a box on the floor; the controller's ``palms``;
@@ -140,18 +132,14 @@ def carry_forward(grip: GripConfig, pitch: float | None = None) -> float:
     return grip.carry_forward_hinge if taken_hinged(grip, pitch) else grip.carry_forward
 
 
-def carry_height(grip: GripConfig, pitch: float | None = None, width: float | None = None) -> float:
-    """How high above the pelvis the hands carry a box ``width`` wide held at palm ``pitch``."""
-    if not taken_hinged(grip, pitch):
-        return grip.carry_height
-    wide = width is not None and width >= grip.wide_box
-    return grip.carry_height_hinge_wide if wide else grip.carry_height_hinge
+def carry_height(grip: GripConfig, pitch: float | None = None) -> float:
+    """How high above the pelvis the hands carry a box held at palm ``pitch``."""
+    return grip.carry_height_hinge if taken_hinged(grip, pitch) else grip.carry_height
 
 
 def hold_hands(width: float, grip: GripConfig, pitch: float | None = None) -> dict:
     """The carrying hand targets for a box ``width`` wide held at palm ``pitch``."""
-    height = carry_height(grip, pitch, width)
-    return squeeze_hands(width, carry_forward(grip, pitch), height, grip.squeeze)
+    return squeeze_hands(width, carry_forward(grip, pitch), carry_height(grip, pitch), grip.squeeze)
 
 
 def hand_separation(obs: Observation) -> float:

@@ -541,12 +541,6 @@ def test_a_box_taken_with_the_hip_hinge_is_carried_further_ahead_and_lower():
     assert hold_hands(0.3, grip, 0.6)["left"] == pytest.approx((grip.carry_forward, 0.08, 0.20))
     no_pitch = hold_hands(0.3, GripConfig(palm_pitch=None))["left"]
     assert no_pitch == pytest.approx((0.40, 0.08, GripConfig().carry_height))
-    # A box as wide as the elbows are apart is carried lower still, off the floor only.
-    wide = GripConfig()
-    assert wide.carry_height_hinge_wide < wide.carry_height_hinge
-    assert hold_hands(0.33, wide, 1.2)["left"][2] == pytest.approx(wide.carry_height_hinge_wide)
-    assert hold_hands(0.30, wide, 1.2)["left"][2] == pytest.approx(wide.carry_height_hinge)
-    assert hold_hands(0.33, wide, 0.6)["left"][2] == pytest.approx(wide.carry_height)
     obs = _obs(hands={"left": np.zeros(3), "right": np.zeros(3)})
     for measured, forward, height in ((1.15, 0.47, 0.10), (0.62, grip.carry_forward, 0.20)):
         obs.diagnostics.palm_pitch = {"left": measured, "right": measured}
