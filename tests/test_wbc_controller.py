@@ -350,13 +350,6 @@ def test_a_capture_step_lands_where_it_was_aimed_as_it_began():
     assert np.allclose(gait.feet[state.touchdown].xy, aimed)
 
 
-def _width(gait) -> float:
-    from wbc.gait import rot_z
-
-    left, right = gait.feet["left"], gait.feet["right"]
-    return float(-(rot_z(left.yaw).T @ (right.xy - left.xy))[1])
-
-
 def test_a_stop_that_leaves_the_feet_too_wide_takes_another_step():
     omega, walk = 3.6, np.array([0.2, 0.0, 0.0])
     gait = _standing_gait()
@@ -374,13 +367,13 @@ def test_a_stop_that_leaves_the_feet_too_wide_takes_another_step():
         state = gait.update(0.01, np.zeros(3), False, omega, error, error, np.zeros(2))
         if state.touchdown:
             touchdowns += 1
-            widest = max(widest, _width(gait)) if touchdowns == 1 else widest
+            widest = max(widest, gait.stance_width()) if touchdowns == 1 else widest
         if state.phase == "stand":
             break
     cfg = gait.config
     assert widest > cfg.step_width + cfg.stop_width_margin
     assert state.phase == "stand"
-    assert cfg.min_width <= _width(gait) <= cfg.step_width + cfg.stop_width_margin
+    assert cfg.min_width <= gait.stance_width() <= cfg.step_width + cfg.stop_width_margin
 
 
 def test_a_walking_gait_keeps_both_feet_down_while_its_dcm_is_off_the_plan():

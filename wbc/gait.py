@@ -71,6 +71,7 @@ class GaitConfig:
     # 0.28 m apart (the step adjustment had widened its last step), and the walk that
     # started from there ran its DCM off the first stance foot and fell
     stop_width_margin: float = 0.02
+    max_width_steps: int = 2  # extra steps a stop takes for the width, then it takes any
     # Re-aim a capture step at the measured DCM every tick (True), or aim it once when it
     # begins and hold that (False).  Re-aimed, the swing leg's own momentum moves the
     # measured DCM the way the foot swings, which moves the target further: traced (Hanoi
@@ -78,7 +79,6 @@ class GaitConfig:
     # the G1 fell; aimed once it caught the DCM.  The push cases of wbc_bench (3 + 3
     # seeds) came out the same either way
     capture_reaim: bool = False
-    max_width_steps: int = 2  # extra steps a stop takes for the width, then it takes any
     recovery_settle: float = 0.5  # s at least on both feet after a recovery step before
     recovery_settled_error: float = 0.02  # m of DCM error, the other foot joins
 
@@ -341,13 +341,25 @@ class Gait:
         ``margin`` wider)."""
         cfg = self.config
         left, right = self.feet["left"], self.feet["right"]
+        ahead, apart = self._right_from_left()
+        wide_ok = cfg.min_width - 0.01 <= apart <= cfg.step_width + margin
+        return abs(ahead) < 0.03 and abs(left.yaw - right.yaw) < 0.05 and (wide_ok or not width)
+
+    def _right_from_left(self) -> tuple[float, float]:
+        """The right foot's planned position in the left foot's frame: how far ahead, and
+        how far to the right (the stance width)."""
+        left, right = self.feet["left"], self.feet["right"]
         rel = rot_z(left.yaw).T @ (right.xy - left.xy)
-        apart = cfg.min_width - 0.01 <= -rel[1] <= cfg.step_width + margin
-        return abs(rel[0]) < 0.03 and abs(left.yaw - right.yaw) < 0.05 and (apart or not width)
+        return float(rel[0]), float(-rel[1])
+
+    def stance_width(self) -> float:
+        """Planned distance between the feet sideways (m)."""
+        return self._right_from_left()[1]
 
     def _stopped(self) -> bool:
         """A stopping gait may stand: feet parallel and side by side, at about the step
-        width (or it has already stepped for the width as often as it may)."""
+        width (or it has already stepped for the width as often as it may; each call that
+        finds the feet too wide counts one such step)."""
         cfg = self.config
         if not self._feet_together():
             return False
