@@ -56,9 +56,10 @@ class GripConfig:
     Hanoi DR seeds 1023 and 1028: the elbow links 110-125 N each, the hand points 6 cm
     outside the faces, the box turning about the forearms to 20-30° during the carry).
     With the hands 0.37 m ahead the elbows bend and swing out to 0.20 m."""
-    wide_box: float = 0.315
+    wide_box: float = 0.32
     """m between a box's side faces from which ``carry_forward_wide`` holds: Hanoi's large
-    boxes (0.32-0.35 m); a medium one (up to 0.32 m) clears the stretched forearms."""
+    boxes (0.32-0.35 m); a medium one (below 0.32 m) clears the stretched forearms, and the
+    closer hold is measured on large boxes only."""
     carry_height: float = 0.20
     """hand height above the pelvis while carrying (measured on stack-top pickups, truth
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
