@@ -498,7 +498,7 @@ class GoToWithBox(GoTo):
         self.loss = LossDetector(self.grip)
         self.palm_pitch = held_palm_pitch(obs, self.grip)
         # The box sweeps a disc reaching its far face ahead of the pelvis.
-        hand_x = carry_forward(self.grip, self.palm_pitch, self.box_width)
+        hand_x = carry_forward(self.grip, self.palm_pitch)
         self.footprint = max(self.body.footprint_radius, hand_x + self.box_depth / 2)
         super()._start(obs, GoToParams(params.target, params.anchor))
 

@@ -48,18 +48,10 @@ class GripConfig:
     rest on its top edges, and slipped out within 30 s of carrying (skill benchmark
     carry-floor-heavy, seeds 0-7: lost 6 + 6 of 8 + 8 at 0.40 m, 0 + 1 at 0.47 m).  In Hanoi
     such boxes, now kept, fell more often when set down on the floor: see
-    docs/benchmark.md."""
-    carry_forward_wide: float = 0.36
-    """the same for a box taken with a hip hinge at least ``wide_box`` wide.  At full stretch
-    (0.47 asked, ~0.40 reached) the G1's forearms run 0.165 m either side of the body's
-    mid-line, on the side faces of a 0.33 m box: they, not the palms, pinched it (traced,
-    Hanoi DR seeds 1023 and 1028: the elbow links 110-125 N each, the hand points 6 cm
-    outside the faces, the box turning about the forearms to 20-30° during the carry).
-    With the hands 0.37 m ahead the elbows bend and swing out to 0.20 m."""
-    wide_box: float = 0.32
-    """m between a box's side faces from which ``carry_forward_wide`` holds: Hanoi's large
-    boxes (0.32-0.35 m); a medium one (below 0.32 m) clears the stretched forearms, and the
-    closer hold is measured on large boxes only."""
+    docs/benchmark.md.  At this stretch (~0.40 m reached) the forearms run 0.165 m either
+    side of the mid-line, on a large box's side faces, and pinch it instead of the palms;
+    holding such boxes closer (0.36 m, the elbows bent out to 0.20 m) halved their tilt in
+    the carry but set them down worse (docs/skills.md, "A floor box on the elbows")."""
     carry_height: float = 0.20
     """hand height above the pelvis while carrying (measured on stack-top pickups, truth
     and skill agreeing: 0.20 m 18/20 nominal and 7/10 with DR, 0.12 m 13/20 and 4/10;
@@ -137,12 +129,10 @@ def taken_hinged(grip: GripConfig, pitch: float | None = None) -> bool:
     return grip.palm_pitch is not None and pitch in (None, grip.palm_pitch)
 
 
-def carry_forward(grip: GripConfig, pitch: float | None = None, width: float = 0.0) -> float:
-    """How far ahead of the pelvis the hands carry a box ``width`` wide held at palm
-    ``pitch`` (by default the grip's, the hip hinge's)."""
-    if not taken_hinged(grip, pitch):
-        return grip.carry_forward
-    return grip.carry_forward_wide if width >= grip.wide_box else grip.carry_forward_hinge
+def carry_forward(grip: GripConfig, pitch: float | None = None) -> float:
+    """How far ahead of the pelvis the hands carry a box held at palm ``pitch`` (by default
+    the grip's, the hip hinge's)."""
+    return grip.carry_forward_hinge if taken_hinged(grip, pitch) else grip.carry_forward
 
 
 def carry_height(grip: GripConfig, pitch: float | None = None) -> float:
@@ -152,8 +142,7 @@ def carry_height(grip: GripConfig, pitch: float | None = None) -> float:
 
 def hold_hands(width: float, grip: GripConfig, pitch: float | None = None) -> dict:
     """The carrying hand targets for a box ``width`` wide held at palm ``pitch``."""
-    forward = carry_forward(grip, pitch, width)
-    return squeeze_hands(width, forward, carry_height(grip, pitch), grip.squeeze)
+    return squeeze_hands(width, carry_forward(grip, pitch), carry_height(grip, pitch), grip.squeeze)
 
 
 def hand_separation(obs: Observation) -> float:

@@ -22,7 +22,6 @@ from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
 from skills.grip import (
     GripConfig,
     carry_directive,
-    carry_forward,
     held_palm_pitch,
     open_margin,
     squeeze_hands,
@@ -317,7 +316,7 @@ class Place(ManipulationSkill):
         centre = self._for_hands(centre)
         clear = posture.hand_z + cfg.clearance
         # The pelvis goes down; the box moves over the target with its bottom clear.
-        hands = self._hands(self._led_in(obs, centre), yaw, clear, self.grip.squeeze)
+        hands = self._hands(centre, yaw, clear, self.grip.squeeze)
         if self._support_took_load(obs) or self._seen_resting(obs):
             # Already down (it hung lower than measured): let go here; pressing it into the
             # floor, the robot leaned on it and fell forwards when the hands opened.
@@ -325,22 +324,6 @@ class Place(ManipulationSkill):
         elif self._in_phase(obs) > cfg.lower_time:
             self._enter("descend", obs)
         return self._posture(obs, posture, hands)
-
-    def _led_in(self, obs: Observation, centre: np.ndarray) -> np.ndarray:
-        """``centre`` for a wide box's hands, brought out from the carry only as far as the
-        torso has pitched into the hinge.
-
-        Sent straight out at chest height, the arms stretched and the forearms closed on the
-        box's side faces (traced, skill bench floor-move nominal seed 6: a 0.32 m box held
-        0.37 m ahead, the hands sent to 0.50 m as the lowering began; the elbows pressed
-        85-98 N, the box turned to 35° and met the hips)."""
-        start = carry_forward(self.grip, self.palm_pitch, self.width)
-        wide = self.width >= self.grip.wide_box
-        if not (wide and self.posture.hinged) or start >= float(centre[0]):
-            return centre
-        pitched = obs.diagnostics.torso_pitch / max(self.posture.base_pitch, 1e-6)
-        progress = float(np.clip(pitched, 0.0, 1.0))
-        return replace_x(centre, start + progress * (float(centre[0]) - start))
 
     def _phase_descend(self, obs: Observation) -> Directive:
         cfg, posture = self.config, self.posture

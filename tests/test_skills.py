@@ -538,10 +538,6 @@ def test_a_box_taken_with_the_hip_hinge_is_carried_further_ahead_and_lower():
         carry_height_hinge=0.10,
     )
     assert hold_hands(0.3, grip, 1.2)["left"] == pytest.approx((0.47, 0.08, 0.10))
-    # A box wider than the stretched forearms' spacing is held closer, the elbows bent out.
-    wide = hold_hands(0.33, grip, 1.2)["left"]
-    assert wide == pytest.approx((grip.carry_forward_wide, 0.095, 0.10))
-    assert hold_hands(0.33, grip, 0.6)["left"][0] == pytest.approx(grip.carry_forward)
     assert hold_hands(0.3, grip, 0.6)["left"] == pytest.approx((grip.carry_forward, 0.08, 0.20))
     no_pitch = hold_hands(0.3, GripConfig(palm_pitch=None))["left"]
     assert no_pitch == pytest.approx((0.40, 0.08, GripConfig().carry_height))

@@ -10,17 +10,13 @@ from wbc.directive import Directive
 from wbc.model_based import ModelBasedWBC
 
 
-def _fresh_rig():
+@pytest.fixture
+def rig():
     backend = MujocoBackend(sample_instance(0))
     controller = ModelBasedWBC(backend.robot, backend.control_dt)
     proprio = backend.reset()
     controller.reset(proprio)
     return backend, controller, proprio
-
-
-@pytest.fixture
-def rig():
-    return _fresh_rig()
 
 
 def run(backend, controller, proprio, directive, seconds):
@@ -447,39 +443,3 @@ def test_told_to_stand_while_walking_it_steps_on_until_the_walk_has_ramped_down(
     still = controller.config.still_speed
     assert all(phase != "stand" for phase, v in phases if v > still)
     assert phases[0][1] > 0.25 and phases[-1][1] == pytest.approx(0.0)
-
-
-def _elbow_spread(backend, controller, proprio, forward: float, width: float) -> float:
-    """Mean |y| (pelvis frame) of the elbows with the hands held where a box ``width`` wide
-    stops them, ``forward`` ahead at the hinge carry's height and palm pitch."""
-    import mujoco
-
-    from skills.grip import GripConfig, palms_for
-
-    grip = GripConfig()
-    half = width / 2 + grip.palm_offset
-    z = grip.carry_height_hinge
-    hands = {"left": (forward, half, z), "right": (forward, -half, z)}
-    directive = Directive(hands=hands, palms=palms_for(hands, grip), stand=True)
-    run(backend, controller, proprio, directive, 3.0)
-    data, base = backend.data, backend.index.base_body
-    spread = []
-    for side in ("left", "right"):
-        elbow = mujoco.mj_name2id(backend.model, mujoco.mjtObj.mjOBJ_BODY, f"{side}_elbow_link")
-        rel = data.xmat[base].reshape(3, 3).T @ (data.xpos[elbow] - data.xpos[base])
-        spread.append(abs(rel[1]))
-    return float(np.mean(spread))
-
-
-def test_a_wide_box_is_carried_with_the_elbows_outside_its_side_faces(rig):
-    from skills.grip import GripConfig
-
-    grip, width = GripConfig(), 0.33
-    assert width >= grip.wide_box
-    backend, controller, proprio = rig
-    closer = _elbow_spread(backend, controller, proprio, grip.carry_forward_wide, width)
-    assert closer > width / 2 + 0.02
-    # At the full stretch a narrower floor box is carried at, the forearms are on the faces.
-    backend, controller, proprio = _fresh_rig()
-    stretched = _elbow_spread(backend, controller, proprio, grip.carry_forward_hinge, width)
-    assert stretched < width / 2 + 0.01
