@@ -190,6 +190,7 @@ class ModelBasedWBC(WholeBodyController):
         self.torque_limits = np.asarray(robot_spec.torque_limits, dtype=float)
         self.nominal_q = np.asarray(robot_spec.standing_q, dtype=float)
         self.actuated = self.robot.dof_adr
+        self._unactuated = np.setdiff1d(np.arange(self.robot.nv), self.actuated)
         arms = [j for j in robot_spec.joints if j.group == "arms"]
         ranges = {j.name: tuple(self.robot.joint_range[i]) for i, j in enumerate(robot_spec.joints)}
         self._limits = DirectiveLimits(
@@ -575,6 +576,7 @@ class ModelBasedWBC(WholeBodyController):
             upper,
             regularization=cfg.qdd_regularization,
             torque_lower=lower,
+            unactuated=self._unactuated,
         )
         dcm_norm = float(np.linalg.norm(dcm_error))
         standing = self.gait.phase == "stand" and not self.gait.recovering
