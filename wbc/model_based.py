@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from functools import lru_cache
 
 import mujoco
 import numpy as np
@@ -142,6 +143,21 @@ def rotation_from_vector(vector: np.ndarray) -> np.ndarray:
     return mat.reshape(3, 3)
 
 
+@lru_cache(maxsize=16)
+def _eye(k: int) -> np.ndarray:
+    eye = np.eye(k)
+    eye.flags.writeable = False  # shared between calls
+    return eye
+
+
+@lru_cache(maxsize=16)
+def _damping_eye(k: int) -> np.ndarray:
+    """The limb IK's damping term for ``k`` free joints (kept: it is the same every step)."""
+    eye = IK_DAMPING * np.eye(k)
+    eye.flags.writeable = False
+    return eye
+
+
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     cr, sr, cp, sp, cy, sy = (
         np.cos(roll),
@@ -191,6 +207,12 @@ class ModelBasedWBC(WholeBodyController):
         self.nominal_q = np.asarray(robot_spec.standing_q, dtype=float)
         self.actuated = self.robot.dof_adr
         self._unactuated = np.setdiff1d(np.arange(self.robot.nv), self.actuated)
+        # The sole rectangles shrunk to 85 % about the sole centre: the support the ZMP keeps to.
+        self._shrunk_soles = {}
+        for side in SIDES:
+            shrunk = self.robot.sole_points[side].copy()
+            shrunk[:, :2] *= 0.85
+            self._shrunk_soles[side] = shrunk
         arms = [j for j in robot_spec.joints if j.group == "arms"]
         ranges = {j.name: tuple(self.robot.joint_range[i]) for i, j in enumerate(robot_spec.joints)}
         self._limits = DirectiveLimits(
@@ -840,10 +862,11 @@ class ModelBasedWBC(WholeBodyController):
         for _ in range(len(joints)):
             free = ~fixed
             Jf = J[:, free]
-            damped = Jf.T @ Jf + IK_DAMPING * np.eye(int(free.sum()))
+            k = int(free.sum())
+            damped = Jf.T @ Jf + _damping_eye(k)
             wanted = np.linalg.solve(damped, Jf.T @ (error - J[:, fixed] @ step[fixed]))
             if hold is not None:
-                null = np.eye(len(wanted)) - np.linalg.solve(damped, Jf.T) @ Jf
+                null = _eye(k) - np.linalg.solve(damped, Jf.T) @ Jf
                 wanted += null @ (hold - q)[free]
             largest = float(np.abs(wanted).max(initial=0.0))
             # Scaled, not clipped joint by joint: a clipped step points elsewhere.
@@ -886,16 +909,17 @@ class ModelBasedWBC(WholeBodyController):
     def _clip_to_support(self, points_xy: np.ndarray, stance: tuple[str, ...]) -> np.ndarray:
         """Each point (rows) kept inside the (slightly shrunk) hull of the stance soles."""
         robot = self.robot
-        points = []
-        for side in stance:
-            for corner in robot.sole_points[side]:
-                shrunk = corner.copy()
-                shrunk[:2] *= 0.85
-                points.append(robot.point(robot.foot[side], shrunk)[:2])
-        points = np.array(points)
+        points = np.array(
+            [
+                robot.point(robot.foot[side], corner)[:2]
+                for side in stance
+                for corner in self._shrunk_soles[side]
+            ]
+        )
         # Axis-aligned clipping in the heading frame is enough for a foot or two feet side by side.
         rot = self._heading_rotation()[:2, :2]
-        local = (points - points.mean(0)) @ rot
-        z = (np.atleast_2d(points_xy) - points.mean(0)) @ rot
+        centre = points.mean(0)
+        local = (points - centre) @ rot
+        z = (np.atleast_2d(points_xy) - centre) @ rot
         z = np.clip(z, local.min(0), local.max(0))
-        return points.mean(0) + z @ rot.T
+        return centre + z @ rot.T
