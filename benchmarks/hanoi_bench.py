@@ -26,7 +26,7 @@ import os
 import sys
 import time
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +34,7 @@ from rich.console import Console
 from rich.table import Table
 
 from benchmarks import trials
+from hanoi_tamp.world.contact_solver import CONTACT_SOLVERS, DEFAULT_CONTACT_SOLVER
 
 BASE_SEED = 1000
 """Instance ``i`` of a run is drawn from seed ``BASE_SEED + i``."""
@@ -56,6 +57,7 @@ class Settings:
     base_seed: int = BASE_SEED
     max_sim_time: float = 1800.0
     max_replans: int = 8
+    contact_solver: str = DEFAULT_CONTACT_SOLVER  # results before this field ran "noslip"
 
 
 @dataclass(frozen=True)
@@ -98,7 +100,14 @@ def run_episode_trial(episode: Episode, settings: Settings) -> dict:
         trace = Path(episode.trace_dir) / f"{episode.setting}_{episode.index:04d}.jsonl"
         trace.parent.mkdir(parents=True, exist_ok=True)
     began = time.perf_counter()
-    result = run_episode(instance, goal, config, world=settings.world, trace=trace)
+    result = run_episode(
+        instance,
+        goal,
+        config,
+        world=settings.world,
+        trace=trace,
+        contact_solver=settings.contact_solver,
+    )
     wall = time.perf_counter() - began
     skills = [
         {
@@ -398,12 +407,14 @@ def run_benchmark(
     """
     from hanoi_tamp.errors import BadInputError
     from hanoi_tamp.planning.planners import get_planner
+    from hanoi_tamp.world.contact_solver import get_contact_solver
 
     if episodes < 1 or workers < 1:
         raise BadInputError("--episodes and --workers must be at least 1")
     if settings.world not in ("mujoco", "symbolic"):
         raise BadInputError(f"unknown world {settings.world!r}; valid: mujoco, symbolic")
     get_planner(settings.planner)  # an unknown planner fails here, before any episode
+    get_contact_solver(settings.contact_solver)  # and so does an unknown contact solver
     console = console or Console()
     out_dir.mkdir(parents=True, exist_ok=True)
     trace_dir = str(out_dir / "traces") if keep_traces else None
@@ -460,8 +471,9 @@ def resummarize(out_dir: Path, console: Console | None = None) -> dict:
     except FileNotFoundError as error:
         raise BadInputError(f"no benchmark run in {out_dir}: {error.filename} is missing") from None
     wanted = {k: v for k, v in previous["settings"].items() if k != "episodes"}
-    records = [r for r in map(json.loads, lines) if r.get("settings") == wanted]
     settings = Settings(**wanted)
+    wanted = asdict(settings)
+    records = [r for r in map(json.loads, lines) if trials.same_settings(r, wanted, Settings)]
     summary = summarize(records, settings)
     result = previous | {"results": summary, "resummarized": trials.git_state()}
     plots = plot(summary, out_dir)
@@ -481,6 +493,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", default="g1")
     parser.add_argument("--base-seed", type=int, default=BASE_SEED)
     parser.add_argument("--max-sim-time", type=float, default=1800.0)
+    parser.add_argument(
+        "--contact-solver",
+        default=DEFAULT_CONTACT_SOLVER,
+        help=f"the physics' hold on boxes, one of: {', '.join(CONTACT_SOLVERS)}",
+    )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local': here)")
     parser.add_argument("--no-traces", action="store_true", help="keep no episode traces")
@@ -503,6 +520,7 @@ def main(argv: list[str] | None = None) -> int:
         robot=args.robot,
         base_seed=args.base_seed,
         max_sim_time=args.max_sim_time,
+        contact_solver=args.contact_solver,
     )
     dr = (False, True) if args.both else ((True,) if args.dr else (False,))
     try:

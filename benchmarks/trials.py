@@ -24,7 +24,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -136,9 +136,23 @@ def load_finished(path: Path, settings) -> dict[str, dict]:
             record = json.loads(line)
         except json.JSONDecodeError:
             continue  # a line cut short when a run was killed
-        if isinstance(record, dict) and record.get("settings") == wanted and "key" in record:
+        matches = isinstance(record, dict) and "key" in record
+        if matches and same_settings(record, wanted, type(settings)):
             finished[record["key"]] = record
     return finished
+
+
+def same_settings(record: dict, wanted: dict, settings_type) -> bool:
+    """Whether ``record`` ran under ``wanted`` (a settings dataclass as a dict).
+
+    A setting added to ``settings_type`` after the record was written reads as its
+    default: fields are only ever added with the default that reproduces what ran before.
+    """
+    given = record.get("settings")
+    if not isinstance(given, dict):
+        return False
+    defaults = {f.name: f.default for f in fields(settings_type) if f.default is not MISSING}
+    return {**defaults, **given} == wanted
 
 
 class TrialLog:

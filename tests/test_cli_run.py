@@ -77,3 +77,9 @@ def test_bt_show_prints_the_tree(tmp_path):
     assert result.exit_code == 0, result.output
     assert "(pickup b1 l1)" in result.stdout and "run place" in result.stdout
     assert "digraph" in (tmp_path / "t.dot").read_text()
+
+
+def test_run_unknown_contact_solver_fails_with_one_line():
+    result = invoke("run", "--hanoi", 2, "--contact-solver", "rigid")
+    assert result.exit_code == 2
+    assert "valid: noslip, hard-friction" in one_error_line(result)

@@ -178,3 +178,18 @@ def test_cli_runs_compares_and_refuses_bad_input(tmp_path):
     assert bad.exit_code == 2 and "unknown planner 'nope'" in one_error_line(bad)
     missing = invoke("bench", "compare", a, tmp_path / "nowhere")
     assert missing.exit_code == 2 and "no benchmark results" in one_error_line(missing)
+
+
+def test_records_from_before_a_new_setting_count_as_its_default(tmp_path):
+    first = _run(tmp_path, 2)
+    assert first["trials_run"] == 2
+    log = tmp_path / "trials.jsonl"
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    for record in records:  # as written before the contact solver was a setting
+        del record["settings"]["contact_solver"]
+    log.write_text("".join(json.dumps(r) + "\n" for r in records))
+    assert _run(tmp_path, 2)["trials_reused"] == 2
+    assert (
+        hb.resummarize(tmp_path, console=Console(quiet=True))["results"]["nominal"]["episodes"] == 2
+    )
+    assert _run(tmp_path, 1, contact_solver="hard-friction")["trials_reused"] == 0

@@ -335,3 +335,21 @@ def test_a_pull_on_a_named_body_is_applied_and_an_unknown_body_refused():
     assert backend.data.xpos[backend.index.box_bodies["b1"]][2] > start + 0.05
     with pytest.raises(BadInputError, match="no body named 'nowhere'"):
         backend.pull("nowhere", np.zeros(3), duration=1.0)
+
+
+def test_contact_solver_is_chosen_by_name_and_an_unknown_one_is_refused():
+    from hanoi_tamp.world.contact_solver import CONTACT_SOLVERS, get_contact_solver
+
+    default = MujocoBackend(sample_instance(0))
+    assert default.model.opt.noslip_iterations == 10 and default.model.opt.impratio == 10
+    hard = MujocoBackend(sample_instance(0), contact_solver="hard-friction")
+    assert hard.model.opt.noslip_iterations == 0 and hard.model.opt.impratio == 100
+    # Both stand the robot up from the same start: the hold on boxes is all that differs.
+    for backend in (default, hard):
+        backend.reset()
+        run(backend, 0.5)
+        assert backend.data.qpos[backend.index.base_qpos + 2] > 0.6
+    with pytest.raises(BadInputError, match="valid: " + ", ".join(CONTACT_SOLVERS)):
+        get_contact_solver("rigid")
+    with pytest.raises(BadInputError, match="unknown contact solver"):
+        MujocoBackend(sample_instance(0), contact_solver="rigid")

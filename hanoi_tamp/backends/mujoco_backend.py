@@ -26,6 +26,7 @@ import numpy as np
 from hanoi_tamp.backends.monitors import GroundTruthMonitor, MonitorEvent
 from hanoi_tamp.errors import BadInputError
 from hanoi_tamp.robots import RobotSpec, load_robot
+from hanoi_tamp.world.contact_solver import DEFAULT_CONTACT_SOLVER
 from hanoi_tamp.world.instance import HanoiInstance
 from hanoi_tamp.world.perception import (
     GroundTruth,
@@ -75,10 +76,14 @@ class MujocoBackend:
         perception: PerceptionConfig | None = None,
         perception_seed: int | None = None,
         spec_hook: Callable[[mujoco.MjSpec], None] | None = None,
+        contact_solver: str = DEFAULT_CONTACT_SOLVER,
     ):
         self.instance = instance
         self.robot = robot if isinstance(robot, RobotSpec) else load_robot(robot or instance.robot)
-        self.model, self.index = build_scene(instance, self.robot, physics_dt, spec_hook)
+        self.contact_solver = contact_solver
+        self.model, self.index = build_scene(
+            instance, self.robot, physics_dt, spec_hook, contact_solver
+        )
         self.data = mujoco.MjData(self.model)
         substeps = control_dt / physics_dt
         if abs(substeps - round(substeps)) > 1e-9 or substeps < 1:

@@ -16,6 +16,7 @@ import typer
 from hanoi_tamp.cli.errors import user_errors
 from hanoi_tamp.errors import HanoiTampError
 from hanoi_tamp.planning import DEFAULT_PLANNER, planner_names
+from hanoi_tamp.world.contact_solver import CONTACT_SOLVERS, DEFAULT_CONTACT_SOLVER
 
 bench_app = typer.Typer(
     help="Benchmarks: Humanoid Hanoi, comparisons, skills, recovery.", no_args_is_help=True
@@ -52,6 +53,9 @@ def hanoi_command(
     robot: Annotated[str, typer.Option(help="robot spec")] = "g1",
     base_seed: Annotated[int, typer.Option(help="instance i is drawn from base seed + i")] = 1000,
     max_sim_time: Annotated[float, typer.Option(help="simulated seconds per episode")] = 1800.0,
+    contact_solver: Annotated[
+        str, typer.Option(help=f"the physics' hold on boxes: {', '.join(CONTACT_SOLVERS)}")
+    ] = DEFAULT_CONTACT_SOLVER,
     workers: Annotated[int, typer.Option(help="worker processes")] = 2,
     ray: Annotated[
         str | None, typer.Option(help="run on a Ray cluster at this address ('local': here)")
@@ -71,6 +75,7 @@ def hanoi_command(
             robot=robot,
             base_seed=base_seed,
             max_sim_time=max_sim_time,
+            contact_solver=contact_solver,
         )
         settings_dr = (False, True) if both else ((True,) if dr else (False,))
         bench.run_benchmark(

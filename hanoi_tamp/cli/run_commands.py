@@ -21,6 +21,11 @@ from hanoi_tamp.planning import (
     planner_names,
 )
 from hanoi_tamp.robots import BUILTIN_ROBOTS, DEFAULT_ROBOT
+from hanoi_tamp.world.contact_solver import (
+    CONTACT_SOLVERS,
+    DEFAULT_CONTACT_SOLVER,
+    get_contact_solver,
+)
 
 RUN_HELP = f"""Run one episode: plan the goal from what the robot perceives, execute it with
 the behaviour tree in MuJoCo, replan when something goes wrong.
@@ -149,6 +154,9 @@ def run_command(
     world: Annotated[
         str, typer.Option(help="mujoco (physics) or symbolic (fast stand-in, no physics)")
     ] = "mujoco",
+    contact_solver: Annotated[
+        str, typer.Option(help=f"the physics' hold on boxes: {', '.join(CONTACT_SOLVERS)}")
+    ] = DEFAULT_CONTACT_SOLVER,
 ) -> None:
     with user_errors():
         from hanoi_tamp.cli.world_commands import make_instance
@@ -156,6 +164,7 @@ def run_command(
         from hanoi_tamp.world.instance import HanoiInstance
 
         get_planner(planner)
+        get_contact_solver(contact_solver)
         if world not in ("mujoco", "symbolic"):
             raise BadInputError(f"unknown world {world!r}; valid: mujoco, symbolic")
         if seed is not None and instance is not None:
@@ -183,6 +192,7 @@ def run_command(
                 video=video,
                 listeners=[progress],
                 command=["hanoi-tamp", *sys.argv[1:]],
+                contact_solver=contact_solver,
             )
         finally:
             progress.close()

@@ -22,6 +22,7 @@ from hanoi_tamp.execution.symbolic_world import Fault, SymbolicWorld, symbolic_s
 from hanoi_tamp.planning import SymbolicPlan
 from hanoi_tamp.trace.schema import EpisodeResult, ErrorRecord, HeaderRecord
 from hanoi_tamp.trace.writer import TraceWriter
+from hanoi_tamp.world.contact_solver import DEFAULT_CONTACT_SOLVER, get_contact_solver
 from hanoi_tamp.world.instance import HanoiInstance
 
 WORLDS = ("mujoco", "symbolic")
@@ -39,7 +40,12 @@ def package_versions() -> dict[str, str]:
 
 
 def header_for(
-    instance: HanoiInstance, goal: EpisodeGoal, config: ExecutionConfig, world: str, command=None
+    instance: HanoiInstance,
+    goal: EpisodeGoal,
+    config: ExecutionConfig,
+    world: str,
+    command=None,
+    contact_solver: str | None = None,
 ) -> HeaderRecord:
     locations = {t.name: (t.x, t.y, t.yaw) for t in instance.towers}
     locations["origin"] = tuple(instance.robot_start)
@@ -55,6 +61,7 @@ def header_for(
         locations=locations,
         package_versions=package_versions(),
         command=command,
+        contact_solver=contact_solver if world == "mujoco" else None,
     )
 
 
@@ -70,11 +77,13 @@ def run_episode(
     faults: list[Fault] | None = None,
     command: list[str] | None = None,
     disturbances: Iterable[Disturbance] = (),
+    contact_solver: str = DEFAULT_CONTACT_SOLVER,
 ) -> EpisodeResult:
     """Run one episode; the trace (if asked for) is written line by line as it happens.
 
     ``disturbances`` (physics only; see :mod:`hanoi_tamp.execution.disturbances`)
-    act on the world when their moment comes, for tests and benchmarks."""
+    act on the world when their moment comes, for tests and benchmarks.  ``contact_solver``
+    names the physics' way of keeping held boxes from creeping (``CONTACT_SOLVERS``)."""
     config = config or ExecutionConfig()
     if world not in WORLDS:
         raise BadInputError(f"unknown world {world!r}; valid: {', '.join(WORLDS)}")
@@ -82,6 +91,7 @@ def run_episode(
     disturbances = list(disturbances)
     if disturbances and world != "mujoco":
         raise BadInputError("disturbances act on the physics world; use world='mujoco'")
+    get_contact_solver(contact_solver)  # an unknown name fails here, before the trace
     writer = TraceWriter(trace) if trace is not None else None
     if writer is not None:
         all_listeners.insert(0, writer)
@@ -92,7 +102,7 @@ def run_episode(
 
     recorder = None
     try:
-        emit(header_for(instance, goal, config, world, command))
+        emit(header_for(instance, goal, config, world, command, contact_solver))
         if world == "symbolic":
             sim = SymbolicWorld.from_instance(instance, faults)
             skills, standoff = symbolic_skills(sim), simple_standoff
@@ -102,7 +112,7 @@ def run_episode(
             from hanoi_tamp.backends.session import RobotSession
             from hanoi_tamp.execution.session_world import SessionWorld
 
-            backend = MujocoBackend(instance)
+            backend = MujocoBackend(instance, contact_solver=contact_solver)
             for disturbance in disturbances:
                 disturbance.attach(backend, emit)
                 all_listeners.append(disturbance)

@@ -139,6 +139,8 @@ class HeaderRecord(_Record):
     """Tower and other named places (for plots)."""
     package_versions: dict[str, str] = Field(default_factory=dict)
     command: list[str] | None = None
+    contact_solver: str | None = None
+    """The physics' contact solver (``hanoi_tamp.world.scene.CONTACT_SOLVERS``); None: symbolic."""
 
 
 class PlanRecord(_Record):

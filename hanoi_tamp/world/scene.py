@@ -18,11 +18,12 @@ import numpy as np
 
 from hanoi_tamp.errors import BadInputError
 from hanoi_tamp.robots import RobotSpec
+from hanoi_tamp.world.contact_solver import DEFAULT_CONTACT_SOLVER, get_contact_solver
 from hanoi_tamp.world.instance import POINT_MASS, BoxSpec, HanoiInstance
 from hanoi_tamp.world.randomization import DynamicsParams
 
 PHYSICS_DT = 0.002  # 500 Hz: the lowest rate the issue allows; PD stays stable with real gains
-NOSLIP_ITERATIONS = 10  # of MuJoCo's noslip solver: held boxes do not creep (build_spec)
+
 MARKER_HALF = 0.22  # tower marker half side, m (wider than the largest box)
 TAG_HALF = 0.06  # tag half side, m
 # m from a tower's centre to its tag's, along the tower's -x (towards the workspace centre):
@@ -298,8 +299,14 @@ def _exclude_collisions(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
         exclude.bodyname1, exclude.bodyname2 = first, second
 
 
-def build_spec(instance: HanoiInstance, robot: RobotSpec, physics_dt: float = PHYSICS_DT):
+def build_spec(
+    instance: HanoiInstance,
+    robot: RobotSpec,
+    physics_dt: float = PHYSICS_DT,
+    solver: str = DEFAULT_CONTACT_SOLVER,
+):
     """The scene as an MjSpec (not compiled), for callers that want to add more."""
+    contacts = get_contact_solver(solver)
     spec = mujoco.MjSpec.from_file(str(robot.mjcf_path()))
     for key in list(spec.keys):
         spec.delete(key)  # keyframes no longer match qpos once boxes are added
@@ -309,12 +316,12 @@ def build_spec(instance: HanoiInstance, robot: RobotSpec, physics_dt: float = PH
     # Elliptic cones and a higher impratio keep a box squeezed between two hands
     # from creeping out of the grasp under its weight (soft-contact slip).
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.impratio = 10
+    spec.option.impratio = contacts.impratio
     # MuJoCo's noslip pass re-solves the friction forces (within the same cones) so that
-    # contacts that should stick do not creep: without it a box taken from the floor slid
-    # down between the palms at 0.3-0.55 cm/s and fell out within 20-26 s of carrying
-    # (Hanoi seeds 1002, 1004); with it, 0.01-0.13 cm/s.
-    spec.option.noslip_iterations = NOSLIP_ITERATIONS
+    # contacts that should stick do not creep: with impratio 10 and without it, a box taken
+    # from the floor slid down between the palms at 0.3-0.55 cm/s and fell out within
+    # 20-26 s of carrying (Hanoi seeds 1002, 1004); with it, 0.01-0.13 cm/s.
+    spec.option.noslip_iterations = contacts.noslip_iterations
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
     _enable_contact_meshes(spec, robot)
@@ -410,12 +417,14 @@ def build_scene(
     robot: RobotSpec,
     physics_dt: float = PHYSICS_DT,
     spec_hook: Callable[[mujoco.MjSpec], None] | None = None,
+    solver: str = DEFAULT_CONTACT_SOLVER,
 ) -> tuple[mujoco.MjModel, SceneIndex]:
     """Compile the scene of ``instance`` with ``robot``; dynamics randomization applied if set.
 
-    ``spec_hook`` may add props (a pedestal, obstacles) to the spec before it is compiled.
+    ``spec_hook`` may add props (a pedestal, obstacles) to the spec before it is compiled;
+    ``solver`` names one of :data:`CONTACT_SOLVERS`.
     """
-    spec = build_spec(instance, robot, physics_dt)
+    spec = build_spec(instance, robot, physics_dt, solver)
     if spec_hook is not None:
         spec_hook(spec)
     model = spec.compile()
