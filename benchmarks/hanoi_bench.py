@@ -496,7 +496,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--contact-solver",
         default=DEFAULT_CONTACT_SOLVER,
-        help=f"the physics' hold on boxes, one of: {', '.join(CONTACT_SOLVERS)}",
+        choices=tuple(CONTACT_SOLVERS),
+        help="the physics' hold on boxes (see docs/world.md)",
     )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster ('local': here)")

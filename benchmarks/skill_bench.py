@@ -107,6 +107,7 @@ from rich.table import Table
 
 from benchmarks import trials
 from benchmarks.trials import rate
+from hanoi_tamp.world.contact_solver import CONTACT_SOLVERS, DEFAULT_CONTACT_SOLVER
 
 SCENARIOS = (
     "pickup-place",
@@ -162,6 +163,7 @@ class Settings:
 
     robot: str = "g1"
     bench_version: int = BENCH_VERSION
+    contact_solver: str = DEFAULT_CONTACT_SOLVER  # results before this field ran "noslip"
 
 
 @dataclass(frozen=True)
@@ -279,14 +281,14 @@ def _mod90(angle: float) -> float:
 class Episode:
     """A session plus the ground-truth bookkeeping the metrics need."""
 
-    def __init__(self, instance):
+    def __init__(self, instance, contact_solver: str = DEFAULT_CONTACT_SOLVER):
         import mujoco
 
         from hanoi_tamp.backends.mujoco_backend import MujocoBackend
         from hanoi_tamp.backends.session import RobotSession
 
         self.instance = instance
-        self.backend = MujocoBackend(instance)
+        self.backend = MujocoBackend(instance, contact_solver=contact_solver)
         self.session = RobotSession(self.backend)
         self.data = self.backend.data
         self.model = self.backend.model
@@ -566,7 +568,7 @@ def pickup_place_trial(trial: Trial, settings: Settings) -> dict:
     draw = (draw_floor_pickup if floor_only else draw_pickup)(trial_rng(trial))
     instance = single_box_instance(trial, settings, draw)
     tower = instance.tower(instance.start_tower)
-    ep = Episode(instance)
+    ep = Episode(instance, settings.contact_solver)
     name = instance.boxes[0].name
     record: dict = {
         "draw": asdict(draw),
@@ -620,7 +622,7 @@ def goto_trial(trial: Trial, settings: Settings) -> dict:
     name = str(rng.choice([t.name for t in instance.towers]))
     tower = instance.tower(name)
     target = standoff_pose((tower.x, tower.y), tower.yaw, _widest(instance, name), (0.0, 0.0))
-    ep = Episode(instance)
+    ep = Episode(instance, settings.contact_solver)
     # Walking to the stack, the target is tied to its top box (as the executor's grounding does).
     anchor = instance.boxes[0].name if name == instance.start_tower and instance.boxes else None
     run = run_arrival(ep, GoTo(), GoToParams(target, anchor), target)
@@ -657,7 +659,7 @@ def goto_with_box_trial(trial: Trial, settings: Settings) -> dict:
 def _stack_carry(trial: Trial, settings: Settings, to_place: bool = False):
     """Scenario 4's carry: its record, the episode, the box and the target tower."""
     instance, name, offset = carry_instance(trial, settings)
-    ep = Episode(instance)
+    ep = Episode(instance, settings.contact_solver)
     box = instance.boxes[0].name  # the top of the start stack (b1, or b2 for middle)
     record: dict = {
         "yaw_offset": offset,
@@ -708,7 +710,7 @@ def carry_floor_trial(trial: Trial, settings: Settings) -> dict:
 def _floor_carry(trial: Trial, settings: Settings, to_place: bool = False):
     """Scenario 6's carry: its record, the episode, the box and the target tower."""
     instance, name, draw = floor_carry_instance(trial, settings)
-    ep = Episode(instance)
+    ep = Episode(instance, settings.contact_solver)
     box = instance.boxes[0].name
     tower = instance.tower(name)
     record: dict = {"draw": asdict(draw), "tower": name, "box_centre_height": draw.size[2] / 2}
@@ -985,12 +987,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--seed", type=int, default=0, help="base seed: trial i uses seed + i")
     parser.add_argument("--robot", default="g1", help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--contact-solver",
+        default=DEFAULT_CONTACT_SOLVER,
+        choices=tuple(CONTACT_SOLVERS),
+        help="the physics' hold on boxes (see docs/world.md)",
+    )
     trials.add_output_arguments(parser, "skill_bench")
     args = parser.parse_args(argv)
     options = trials.resolve_options(parser, args, "skill_bench", SCENARIOS, full_trials=1000)
     if args.seed < 0:
         parser.error("--seed must be a non-negative integer")
-    settings = Settings(robot=args.robot)
+    settings = Settings(robot=args.robot, contact_solver=args.contact_solver)
     n_trials = options.trials
 
     # Before the run: files edited while it runs were not what the workers loaded.
