@@ -301,9 +301,24 @@ class Episode:
             mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, frame.body)
             for frame in self.backend.robot.feet.values()
         ]
+        self.hands = [
+            (mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, frame.body), frame.offset)
+            for frame in self.backend.robot.hands.values()
+        ]
         self.obs = self.session.start()
 
     # --- ground truth -------------------------------------------------------------
+    def grip_height(self, held: str) -> float | None:
+        """Height (m) of the held box's centre above the mean of the hand points (None when
+        the box is not held): it falls as the box slips down in the grip."""
+        if self.support(held).kind != "held":
+            return None
+        hands = [
+            self.data.xpos[body] + self.data.xmat[body].reshape(3, 3) @ np.asarray(offset)
+            for body, offset in self.hands
+        ]
+        return float(self.box_pos(held)[2] - np.mean([h[2] for h in hands]))
+
     def base_pose(self) -> tuple[float, float, float]:
         base = self.index.base_body
         x, y = self.data.xpos[base][:2]
@@ -369,6 +384,7 @@ class Episode:
         forces: list[tuple[float, float]] = []
         com_errors: list[float] = []
         offsets: list[float] = []
+        grips: list[tuple[float, float]] = []  # (time, grip height) while the box is held
         touched: set[str] = set()
         contact_ticks = 0
         while not skill.status.done and not self.fallen() and obs.time - began < SKILL_CAP:
@@ -379,6 +395,9 @@ class Episode:
             offset = self.com_offset(held)
             if offset is not None:
                 offsets.append(offset)
+            grip = self.grip_height(held) if held is not None else None
+            if grip is not None:
+                grips.append((obs.time, grip))
             now = self.collisions(held)
             if now:
                 contact_ticks += 1
@@ -398,6 +417,7 @@ class Episode:
             "foot_force": foot_force_stats(forces),
             "com_error": _mean_max(com_errors),
             "com_offset": _mean_max(offsets),
+            "grip_sink": grip_sink(grips),
             "collided_with": sorted(touched),
             "contact_ticks": contact_ticks,
         }
@@ -407,6 +427,22 @@ class Episode:
         end = self.obs.time + seconds
         while self.obs.time < end - 1e-9 and not self.fallen():
             self.obs = self.session.tick(skill.step(self.obs))
+
+
+GRIP_SETTLE = 3.0  # s of a hold left out of the sink rate: the squeeze seats the box first
+
+
+def grip_sink(samples: Sequence[tuple[float, float]]) -> float | None:
+    """How fast (m/s) a held box slides down in the grip: minus the slope of its height
+    above the hands, fitted from :data:`GRIP_SETTLE` after the first sample on (None when
+    that leaves under 2 s)."""
+    if not samples:
+        return None
+    t, z = np.asarray(samples, float).T
+    keep = t >= t[0] + GRIP_SETTLE
+    if keep.sum() < 2 or t[keep][-1] - t[keep][0] < 2.0:
+        return None
+    return float(-np.polyfit(t[keep], z[keep], 1)[0])
 
 
 def foot_force_stats(forces: Sequence[tuple[float, float]]) -> dict | None:
@@ -815,6 +851,10 @@ def summarize_skill(runs: list[dict], extra=None) -> dict:
         "com_offset_max_cm": trials.stats(
             [100 * r["com_offset"]["max"] for r in runs if r["com_offset"]]
         ),
+        # older records lack it
+        "grip_sink_cm_s": trials.stats(
+            [100 * r["grip_sink"] for r in runs if r.get("grip_sink") is not None]
+        ),
     }
     if extra:
         out.update(extra(runs))
@@ -1055,6 +1095,9 @@ def main(argv: list[str] | None = None) -> int:
             "mean over the skill",
             "com_offset": "ground truth: planar distance from the robot's CoM (plus the "
             "held box) to the midpoint of the foot frames, over double-support ticks",
+            "grip_sink": "ground truth: how fast a held box slides down in the grip, minus "
+            "the slope of its centre's height above the mean hand point, fitted from 3 s "
+            "into the hold on (skills given a held box: GoTo-with-box, Place)",
             "collision": "any contact between a robot geom (or the held box) and another "
             "box's geom after a skill tick",
         },

@@ -319,3 +319,12 @@ def test_provenance_names_the_numerical_packages_results_depend_on():
     header = trials.provenance("test", "benchmarks.test", [])
     assert header["packages"]["numpy"] and header["packages"]["qpsolvers"]
     assert set(header["packages"]) == set(trials.RESULT_PACKAGES)
+
+
+def test_grip_sink_is_the_held_box_sliding_rate_after_the_grip_settles():
+    # Seated 1 cm in the first 3 s, then sliding 0.1 cm/s: only the slide counts.
+    samples = [(t, -0.01 * min(t, 3.0) / 3.0 - 0.001 * max(t - 3.0, 0.0)) for t in range(13)]
+    assert sb.grip_sink(samples) == pytest.approx(0.001)
+    assert sb.grip_sink([(t, 0.0) for t in range(13)]) == pytest.approx(0.0, abs=1e-12)
+    assert sb.grip_sink(samples[:5]) is None  # under 2 s left after the settling
+    assert sb.grip_sink([]) is None
