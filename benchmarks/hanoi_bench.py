@@ -26,7 +26,7 @@ import os
 import sys
 import time
 from collections import Counter
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -472,8 +472,7 @@ def resummarize(out_dir: Path, console: Console | None = None) -> dict:
         raise BadInputError(f"no benchmark run in {out_dir}: {error.filename} is missing") from None
     wanted = {k: v for k, v in previous["settings"].items() if k != "episodes"}
     settings = Settings(**wanted)
-    wanted = asdict(settings)
-    records = [r for r in map(json.loads, lines) if trials.same_settings(r, wanted, Settings)]
+    records = [r for r in map(json.loads, lines) if trials.same_settings(r, settings)]
     summary = summarize(records, settings)
     result = previous | {"results": summary, "resummarized": trials.git_state()}
     plots = plot(summary, out_dir)

@@ -308,11 +308,9 @@ class Episode:
         self.obs = self.session.start()
 
     # --- ground truth -------------------------------------------------------------
-    def grip_height(self, held: str) -> float | None:
-        """Height (m) of the held box's centre above the mean of the hand points (None when
-        the box is not held): it falls as the box slips down in the grip."""
-        if self.support(held).kind != "held":
-            return None
+    def grip_height(self, held: str) -> float:
+        """Height (m) of the held box's centre above the mean of the hand points: it falls
+        as the box slips down in the grip."""
         hands = [
             self.data.xpos[body] + self.data.xmat[body].reshape(3, 3) @ np.asarray(offset)
             for body, offset in self.hands
@@ -360,13 +358,14 @@ class Episode:
         return touched
 
     def com_offset(self, held: str | None) -> float | None:
-        """Planar distance (m), true CoM to the feet's midpoint (None off double support)."""
+        """Planar distance (m), true CoM (with ``held``, a box in the hands) to the feet's
+        midpoint (None off double support)."""
         if self.obs.diagnostics.support != "double":
             return None
         base = self.index.base_body
         mass = float(self.model.body_subtreemass[base])
         com = self.data.subtree_com[base].copy() * mass
-        if held is not None and self.support(held).kind == "held":
+        if held is not None:
             body = self.index.box_bodies[held]
             box_mass = float(self.model.body_subtreemass[body])
             com += self.data.subtree_com[body] * box_mass
@@ -392,12 +391,12 @@ class Episode:
             feet = self.backend.foot_forces()
             forces.append((feet.get("left", 0.0), feet.get("right", 0.0)))
             com_errors.append(float(obs.diagnostics.com_error))
-            offset = self.com_offset(held)
+            in_hands = held if held is not None and self.support(held).kind == "held" else None
+            offset = self.com_offset(in_hands)
             if offset is not None:
                 offsets.append(offset)
-            grip = self.grip_height(held) if held is not None else None
-            if grip is not None:
-                grips.append((obs.time, grip))
+            if in_hands is not None:
+                grips.append((obs.time, self.grip_height(in_hands)))
             now = self.collisions(held)
             if now:
                 contact_ticks += 1

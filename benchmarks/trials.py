@@ -130,29 +130,28 @@ def load_finished(path: Path, settings) -> dict[str, dict]:
     if not path.exists():
         return {}
     finished = {}
-    wanted = asdict(settings)
     for line in path.read_text().splitlines():
         try:
             record = json.loads(line)
         except json.JSONDecodeError:
             continue  # a line cut short when a run was killed
         matches = isinstance(record, dict) and "key" in record
-        if matches and same_settings(record, wanted, type(settings)):
+        if matches and same_settings(record, settings):
             finished[record["key"]] = record
     return finished
 
 
-def same_settings(record: dict, wanted: dict, settings_type) -> bool:
-    """Whether ``record`` ran under ``wanted`` (a settings dataclass as a dict).
+def same_settings(record: dict, settings) -> bool:
+    """Whether ``record`` ran under ``settings`` (a settings dataclass).
 
-    A setting added to ``settings_type`` after the record was written reads as its
-    default: fields are only ever added with the default that reproduces what ran before.
+    A setting added to the dataclass after the record was written reads as its default:
+    fields are only ever added with the default that reproduces what ran before.
     """
     given = record.get("settings")
     if not isinstance(given, dict):
         return False
-    defaults = {f.name: f.default for f in fields(settings_type) if f.default is not MISSING}
-    return {**defaults, **given} == wanted
+    defaults = {f.name: f.default for f in fields(settings) if f.default is not MISSING}
+    return {**defaults, **given} == asdict(settings)
 
 
 class TrialLog:

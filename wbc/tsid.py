@@ -106,11 +106,9 @@ def solve(
     upper_bound[layout.normal_rows] = -MIN_NORMAL_FORCE
     # Torque limits: tau = M_a qdd + h_a - Jc_a^T f.
     k = 5 * nc
-    tau_map = C[k : k + na]
-    tau_map[:, :nv] = M[actuated]
-    tau_map[:, nv:] = -Jc[:, actuated].T
+    tau_map = np.hstack([M[actuated], -Jc[:, actuated].T])
+    C[k : k + na] = tau_map
     C[k + na : k + 2 * na] = -tau_map
-    tau_map = tau_map.copy()  # kept apart from what the solver is handed
     lower = -torque_limits if torque_lower is None else torque_lower
     upper_bound[k : k + na] = torque_limits - bias[actuated]
     upper_bound[k + na : k + 2 * na] = bias[actuated] - lower

@@ -80,7 +80,6 @@ class MujocoBackend:
     ):
         self.instance = instance
         self.robot = robot if isinstance(robot, RobotSpec) else load_robot(robot or instance.robot)
-        self.contact_solver = contact_solver
         self.model, self.index = build_scene(
             instance, self.robot, physics_dt, spec_hook, contact_solver
         )

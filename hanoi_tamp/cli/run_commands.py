@@ -21,11 +21,7 @@ from hanoi_tamp.planning import (
     planner_names,
 )
 from hanoi_tamp.robots import BUILTIN_ROBOTS, DEFAULT_ROBOT
-from hanoi_tamp.world.contact_solver import (
-    CONTACT_SOLVERS,
-    DEFAULT_CONTACT_SOLVER,
-    get_contact_solver,
-)
+from hanoi_tamp.world.contact_solver import CONTACT_SOLVERS, DEFAULT_CONTACT_SOLVER
 
 RUN_HELP = f"""Run one episode: plan the goal from what the robot perceives, execute it with
 the behaviour tree in MuJoCo, replan when something goes wrong.
@@ -164,7 +160,6 @@ def run_command(
         from hanoi_tamp.world.instance import HanoiInstance
 
         get_planner(planner)
-        get_contact_solver(contact_solver)
         if world not in ("mujoco", "symbolic"):
             raise BadInputError(f"unknown world {world!r}; valid: mujoco, symbolic")
         if seed is not None and instance is not None:
