@@ -44,6 +44,14 @@ class BoxObservation:
     size: np.ndarray  # (3,) full edges, m
     visible: bool = True  # seen in the latest perception update
     age: float = 0.0  # s since the detection this estimate comes from
+    # the box's edge axis nearest vertical, pointing up (world frame, unit): a box turned
+    # in the grip leans by the angle between it and the world's up
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+    def lean_forward(self, heading: float) -> float:
+        """How far (rad) the box's top leans forwards along ``heading`` (< 0: backwards)."""
+        ux, uy, uz = self.up
+        return math.atan2(ux * math.cos(heading) + uy * math.sin(heading), uz)
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -112,6 +112,12 @@ CARRY_CONFIG = GoToConfig(
 
 # The short walks Pickup makes to square up to a box it sees: fine steps to 3 cm.
 APPROACH_CONFIG = GoToConfig(tolerance_pos=0.03)
+
+# Place's short walks with the box to bring the hands into range of the target: carry
+# speeds, fine steps to 3 cm.  With the carry's 6 cm tolerance an approach meant to close
+# 7 cm stopped after 1.3 cm, and Place gave up "still out of the hands' range" (skill
+# bench floor-move, nominal seed 7; 8 of the failed skills over Hanoi seeds 1020-1050).
+CARRY_APPROACH_CONFIG = replace(CARRY_CONFIG, tolerance_pos=0.03)
 
 
 # m kept between the pelvis and any other stack's disc while stepping out of a stack (the

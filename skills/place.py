@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skills.base import FINISH_SETTLED, Observation, wrap_quarter
+from skills.base import FINISH_SETTLED, SKILL_DT, Observation, wrap_quarter
 from skills.body import G1_BODY, BodyGeometry
-from skills.goto import CARRY_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
+from skills.goto import CARRY_APPROACH_CONFIG, GoToConfig, GoToWithBox, GoToWithBoxParams
 from skills.grip import (
     GripConfig,
     carry_directive,
@@ -65,6 +65,16 @@ class PlaceConfig:
     load_window: float = 0.5  # s at the start of lowering over which the feet's load is taken
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
+    # A held box turns with the palms (traced, skill bench floor-move nominal seed 7: as
+    # the palms' pitch rose 0.11 rad in the first 0.6 s of lowering, a large box gripped
+    # near its top edge went from leaning 15° forwards to 22°, its bottom swung back into
+    # the hips, the torso could pitch no further and the G1 fell).  From the lean seen,
+    # the palms turn the box level: this much palm pitch per second per rad of lean ...
+    level_gain: float = 1.5
+    level_range: float = 0.5  # rad at most from the palm pitch the box was held at
+    level_lean: float = math.radians(6.0)  # a box leaning more is levelled before lowering
+    level_done: float = math.radians(3.0)  # ... until it leans less than this
+    level_time: float = 2.0  # s at most spent levelling before lowering
     # m; Place squats no lower than this (the hands reach lower, pitched): squatting to
     # 0.52 m to set a box on a low stack, the rising knees hit the held box's bottom
     # (traced: 69 N on a knee link, Hanoi seed 1003) and the G1 fell over backwards;
@@ -136,7 +146,7 @@ class Place(ManipulationSkill):
         body: BodyGeometry = G1_BODY,
         goto: GoToConfig | None = None,
     ):
-        super().__init__(config or PlaceConfig(), grip, body, goto or CARRY_CONFIG)
+        super().__init__(config or PlaceConfig(), grip, body, goto or CARRY_APPROACH_CONFIG)
         self.params: PlaceParams | None = None
         self.size = np.full(3, 0.3)
         self.support = 0.0
@@ -148,6 +158,8 @@ class Place(ManipulationSkill):
         self.stand_back = 0.0  # m further back than the standoff, for a box held far ahead
         self._load: list[float] = []  # the feet's total load early in the lowering (N)
         self.released = False  # the hands have let go of the box (read by the executor)
+        self.held_pitch: float | None = None  # palm pitch the box was held at when Place began
+        self.levelled = False  # the box has been levelled (once per Place)
 
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
@@ -155,6 +167,8 @@ class Place(ManipulationSkill):
         self._load = []
         self.released = False
         self.palm_pitch = held_palm_pitch(obs, self.grip)
+        self.held_pitch = self.palm_pitch
+        self.levelled = False
         self._enter("plan", obs)
 
     @property
@@ -162,14 +176,17 @@ class Place(ManipulationSkill):
         return float(self.size[1])
 
     def hold_directive(self, obs: Observation) -> Directive:
-        if self.phase in ("plan", "approach", "lower", "descend"):
+        if self.phase in ("plan", "approach", "level", "lower", "descend"):
             return carry_directive(self.width, self.grip, self.palm_pitch, stand=True)
         return Directive(stand=True)
 
     def _step(self, obs: Observation) -> Directive:
-        if self.phase in ("approach", "lower", "descend") and self.loss.lost(obs, self.width):
+        holding = self.phase in ("approach", "level", "lower", "descend")
+        if holding and self.loss.lost(obs, self.width):
             self.fail(f"lost the box before setting it down (phase {self.phase})")
             return Directive(stand=True)
+        if self.phase in ("level", "lower", "descend"):
+            self._level_palms(obs)
         return self._run_phase(obs)
 
     # --- geometry -------------------------------------------------------------------
@@ -206,12 +223,6 @@ class Place(ManipulationSkill):
             self.support = params.support_height or 0.0
         centre_height = self.support + self.size[2] / 2 + cfg.release_gap
         ahead, offset = self._grip_offsets(obs) or (0.0, None)
-        # Never drawn in for a box ahead of the hands by up to max_box_ahead (stack boxes
-        # hang so, about 6 cm): drawn in from where the robot stands, the withdraw ended
-        # with the hands that much nearer, the hips tilted on past the hinge and the G1
-        # went down (Hanoi seed 1017, move 1).  Beyond it, the robot stands back instead.
-        self.stand_back = max(0.0, -ahead - cfg.max_box_ahead)
-        self.hands_ahead = float(np.clip(ahead, 0.0, cfg.max_hands_ahead)) - self.stand_back
         try:
             if offset is None:
                 self.posture = posture_for(centre_height, self._squat_body, float(self.size[2]))
@@ -230,6 +241,19 @@ class Place(ManipulationSkill):
             self.posture = full_hinge(
                 self.posture, self.body, cfg.hinge_height_max, cfg.hinge_pitch_max
             )
+        box = self._fresh_held(obs)
+        lean = 0.0 if box is None else box.lean_forward(obs.base_pose[2])
+        if offset is not None and self._levels():
+            # The palms turn the box level about the hands, and its centre, ``offset``
+            # below them, comes forwards by offset * sin(lean)
+            turn = float(np.clip(lean, -cfg.level_range, cfg.level_range))
+            ahead -= offset * math.sin(turn)
+        # Never drawn in for a box ahead of the hands by up to max_box_ahead (stack boxes
+        # hang so, about 6 cm): drawn in from where the robot stands, the withdraw ended
+        # with the hands that much nearer, the hips tilted on past the hinge and the G1
+        # went down (Hanoi seed 1017, move 1).  Beyond it, the robot stands back instead.
+        self.stand_back = max(0.0, -ahead - cfg.max_box_ahead)
+        self.hands_ahead = float(np.clip(ahead, 0.0, cfg.max_hands_ahead)) - self.stand_back
         centre, _ = self._target_in_base(obs)
         floor = self.posture.hinged
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
@@ -244,16 +268,55 @@ class Place(ManipulationSkill):
         # of the standoff, which on the floor is that margin short of the reach (measured,
         # pickup-floor bench: 3 of 20 places gave up 0.5-1.8 cm beyond the margin).
         margin = 0.0 if self.approach is not None else cfg.reach_margin
-        too_far = hands_x > self.posture.reach_from_standing() - margin
+        reach = self.posture.reach_from_standing() - margin
+        too_far = hands_x > reach
         if abs(centre[1]) > cfg.lateral_slack or too_close or too_far:
             if self.approach is not None:
-                self.fail("target still out of the hands' range after an approach")
+                self.fail(
+                    "target still out of the hands' range after an approach (hands "
+                    f"{hands_x:.2f} m ahead, range {distance - cfg.forward_slack:.2f}-"
+                    f"{reach:.2f} m; {centre[1]:+.2f} m sideways, at most "
+                    f"{cfg.lateral_slack:.2f})"
+                )
                 return self.hold_directive(obs)
             self._start_approach(obs, distance - self.hands_ahead)
             return self.hold_directive(obs)
         self._load = []
+        if self._levels() and abs(lean) > cfg.level_lean and not self.levelled:
+            self.levelled = True
+            self._enter("level", obs)
+            return self.hold_directive(obs)
         self._enter("lower", obs)
         return self._phase_lower(obs)
+
+    def _levels(self) -> bool:
+        """This Place levels the box: set down from a hip hinge, with the palms' pitch held.
+
+        Only there does a leaning box swing into the body; levelling boxes set on a stack
+        lost one of them in the palms (Hanoi nominal seed 1021, b2 onto b3)."""
+        return self.posture is not None and self.posture.hinged and self.palm_pitch is not None
+
+    def _level_palms(self, obs: Observation) -> None:
+        """Turn the palms against the held box's lean, as far as ``level_range``."""
+        box = self._fresh_held(obs)
+        if box is None or not self._levels():
+            return
+        cfg = self.config
+        lean = box.lean_forward(obs.base_pose[2])
+        pitch = self.palm_pitch - cfg.level_gain * lean * SKILL_DT
+        low, high = self.held_pitch - cfg.level_range, self.held_pitch + cfg.level_range
+        self.palm_pitch = float(np.clip(pitch, low, high))
+
+    def _phase_level(self, obs: Observation) -> Directive:
+        box = self._fresh_held(obs)
+        level = box is not None and abs(box.lean_forward(obs.base_pose[2])) < self.config.level_done
+        if level or self._in_phase(obs) > self.config.level_time:
+            # Planned again: turned about the hands, the box's centre has moved under them
+            # (levelled 15° without, a box hung 17 cm below the hands came to rest 5.9 cm
+            # beyond its target)
+            self._enter("plan", obs)
+            return self._phase_plan(obs)
+        return self.hold_directive(obs)
 
     def _grip_offsets(self, obs: Observation) -> tuple[float, float] | None:
         """How far ahead of and above the held box's centre the hands are (m), from a

@@ -18,6 +18,7 @@ from hanoi_tamp.world.perception import (
     footprint_yaw,
     quat_from_yaw,
     quat_mul,
+    up_axis,
     yaw_of_quat,
 )
 from hanoi_tamp.world.symbolic import PerceptionError, symbolic_state_from_percept
@@ -436,3 +437,16 @@ def test_footprint_yaw_is_steady_for_a_box_rolled_onto_its_side(yaw):
         # the footprint keeps its heading mod a quarter turn; x's heading is gone
         offset = (footprint_yaw(rolled) - yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
         assert offset == pytest.approx(0.0, abs=1e-6)
+
+
+def test_up_axis_is_the_box_edge_nearest_vertical_pointing_up():
+    assert up_axis(np.array([1.0, 0, 0, 0])) == pytest.approx((0.0, 0.0, 1.0))
+    # Upside down (half a turn about x): still the vertical edge, pointing up.
+    assert up_axis(np.array([0.0, 1.0, 0, 0])) == pytest.approx((0.0, 0.0, 1.0))
+    # Leaning 20° forwards (a turn about y): the top points along +x by sin 20°.
+    a = math.radians(20)
+    up = up_axis(np.array([math.cos(a / 2), 0.0, math.sin(a / 2), 0.0]))
+    assert up == pytest.approx((math.sin(a), 0.0, math.cos(a)))
+    # On its side (a quarter turn about x): its y edge is now the vertical one.
+    q = np.array([math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0])
+    assert up_axis(q) == pytest.approx((0.0, 0.0, 1.0))

@@ -603,6 +603,66 @@ def test_place_lowers_the_hands_by_where_the_box_hangs_in_them():
     assert place.posture.base_height + place.posture.hand_z == pytest.approx(expected)
 
 
+def _leaning(degrees: float) -> BoxObservation:
+    a = math.radians(degrees)
+    up = (math.sin(a), 0.0, math.cos(a))
+    return BoxObservation("b1", np.array([0.4, 0.0, 0.85]), 0.0, np.full(3, 0.28), up=up)
+
+
+def test_a_held_box_leans_along_the_heading_it_is_seen_from():
+    box = _leaning(10.0)
+    assert box.lean_forward(0.0) == pytest.approx(math.radians(10.0))
+    assert box.lean_forward(math.pi) == pytest.approx(math.radians(-10.0))
+    assert box.lean_forward(math.pi / 2) == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("lean", [12.0, -12.0])
+def test_place_levels_a_leaning_box_with_the_palms_before_lowering_it(lean):
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    place = Place()
+    obs = _obs(boxes={"b1": _leaning(lean)}, hands=hands)
+    place.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
+    place.step(obs)
+    assert place.phase == "level"
+    held = place.palm_pitch
+    for k in range(10):
+        directive = place.step(_obs(0.02 * (k + 1), boxes={"b1": _leaning(lean)}, hands=hands))
+    assert place.phase == "level"
+    # Leaning forwards, the palms pitch up (the box turns with them); backwards, down.
+    turned = place.palm_pitch - held
+    assert math.copysign(1.0, turned) == -math.copysign(1.0, lean)
+    assert directive.palms[0] == pytest.approx(place.palm_pitch)
+    # Seen level, it lowers.
+    place.step(_obs(0.5, boxes={"b1": _leaning(1.0)}, hands=hands))
+    assert place.phase == "lower"
+
+
+def test_place_onto_a_stack_sets_a_leaning_box_down_as_it_hangs():
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    held = _leaning(12.0)
+    below = BoxObservation("b2", np.array([0.42, 0.0, 0.45]), 0.0, np.full(3, 0.30))
+    place = Place()
+    obs = _obs(boxes={"b1": held, "b2": below}, hands=hands)
+    place.start(obs, PlaceParams("b1", (0.42, 0.0, 0.0), onto="b2"))
+    place.step(obs)
+    assert not place.posture.hinged
+    assert place.phase == "lower"
+    assert place.palm_pitch == place.held_pitch
+
+
+def test_place_levels_a_box_no_further_than_its_range():
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    place = Place()
+    obs = _obs(boxes={"b1": _leaning(40.0)}, hands=hands)
+    place.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
+    for k in range(80):  # 1.6 s, short of the level time: still levelling
+        place.step(_obs(0.02 * k, boxes={"b1": _leaning(40.0)}, hands=hands))
+    assert place.phase == "level"
+    assert place.palm_pitch == pytest.approx(place.held_pitch - place.config.level_range)
+    place.step(_obs(place.config.level_time + 0.1, boxes={"b1": _leaning(40.0)}, hands=hands))
+    assert place.phase == "lower"  # given up levelling
+
+
 def test_place_drops_a_box_gripped_below_its_centre_the_last_few_cm():
     # Gripped 2 cm below its centre, a 0.24 m box on the floor would need the hands at
     # 0.105 m, below their lowest (0.17 m): it is let go from there, 6.5 cm up.

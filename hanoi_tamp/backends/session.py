@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from hanoi_tamp.backends.mujoco_backend import MujocoBackend
-from hanoi_tamp.world.perception import Percept, footprint_yaw
+from hanoi_tamp.world.perception import Percept, footprint_yaw, up_axis
 from skills.base import SKILL_DT, BoxObservation, Observation, Obstacle
 from wbc.controller import WholeBodyController
 from wbc.directive import Directive
@@ -101,6 +101,7 @@ class RobotSession:
                 size=belief.size.copy(),
                 visible=belief.visible,
                 age=max(0.0, percept.time - belief.last_seen),
+                up=up_axis(belief.quat),
             )
             for name, belief in percept.boxes.items()
         }

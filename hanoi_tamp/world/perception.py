@@ -74,6 +74,14 @@ def footprint_yaw(quat: np.ndarray) -> float:
     return math.atan2(rot[1, axis], rot[0, axis])
 
 
+def up_axis(quat: np.ndarray) -> tuple[float, float, float]:
+    """A box's edge axis nearest vertical, pointing up, in the world frame (unit)."""
+    rot = quat_to_mat(quat)
+    up = int(np.argmax(np.abs(rot[2])))
+    axis = rot[:, up] * math.copysign(1.0, rot[2, up])
+    return float(axis[0]), float(axis[1]), float(axis[2])
+
+
 def quat_to_mat(quat: np.ndarray) -> np.ndarray:
     """3x3 rotation matrix of a unit quaternion."""
     w, x, y, z = quat
