@@ -138,6 +138,10 @@ class Place(ManipulationSkill):
 
     name = "place"
     first_phase = "plan"
+    # Its approaches walk to 3 cm with carry steps, which do not always get there (Hanoi
+    # DR seeds 1020 and 1021: "stopped 5.5 cm from the target", a timeout 33 cm off);
+    # the plan then measures again whether the hands reach.
+    approach_must_arrive = False
 
     def __init__(
         self,
