@@ -245,8 +245,7 @@ class Place(ManipulationSkill):
             self.posture = full_hinge(
                 self.posture, self.body, cfg.hinge_height_max, cfg.hinge_pitch_max
             )
-        box = self._fresh_held(obs)
-        lean = 0.0 if box is None else box.lean_forward(obs.base_pose[2])
+        lean = self._held_lean(obs) or 0.0
         if offset is not None and self._levels():
             # The palms turn the box level about the hands, and its centre, ``offset``
             # below them, comes forwards by offset * sin(lean)
@@ -302,22 +301,21 @@ class Place(ManipulationSkill):
 
     def _level_palms(self, obs: Observation) -> None:
         """Turn the palms against the held box's lean, as far as ``level_range``."""
-        box = self._fresh_held(obs)
-        if box is None or not self._levels():
+        lean = self._held_lean(obs)
+        if lean is None or not self._levels():
             return
         cfg = self.config
-        lean = box.lean_forward(obs.base_pose[2])
         pitch = self.palm_pitch - cfg.level_gain * lean * SKILL_DT
         low, high = self.held_pitch - cfg.level_range, self.held_pitch + cfg.level_range
         self.palm_pitch = float(np.clip(pitch, low, high))
 
     def _phase_level(self, obs: Observation) -> Directive:
-        box = self._fresh_held(obs)
-        level = box is not None and abs(box.lean_forward(obs.base_pose[2])) < self.config.level_done
+        lean = self._held_lean(obs)
+        level = lean is not None and abs(lean) < self.config.level_done
         if level or self._in_phase(obs) > self.config.level_time:
             # Planned again: turned about the hands, the box's centre has moved under them
-            # (levelled 15° without, a box hung 17 cm below the hands came to rest 5.9 cm
-            # beyond its target)
+            # (a box hung 17 cm below the hands, levelled from 15° and set down as planned
+            # before, came to rest 5.9 cm beyond its target)
             self._enter("plan", obs)
             return self._phase_plan(obs)
         return self.hold_directive(obs)
@@ -348,6 +346,11 @@ class Place(ManipulationSkill):
         if box is None:
             return False
         return float(box.pos[2] - box.size[2] / 2) < self.support + self.config.resting_height
+
+    def _held_lean(self, obs: Observation) -> float | None:
+        """The held box's lean along the heading (rad) from a fresh detection, else None."""
+        box = self._fresh_held(obs)
+        return None if box is None else box.lean_forward(obs.base_pose[2])
 
     def _fresh_held(self, obs: Observation):
         """The held box's detection if it is fresh, else None."""

@@ -69,17 +69,21 @@ def footprint_yaw(quat: np.ndarray) -> float:
     box rolled onto a side keeps a steady yaw (its x axis then points up, and that
     axis's heading is noise)."""
     rot = quat_to_mat(quat)
-    up = int(np.argmax(np.abs(rot[2])))
-    axis = 1 if up == 0 else 0
+    axis = 1 if _most_vertical(rot) == 0 else 0
     return math.atan2(rot[1, axis], rot[0, axis])
 
 
 def up_axis(quat: np.ndarray) -> tuple[float, float, float]:
     """A box's edge axis nearest vertical, pointing up, in the world frame (unit)."""
     rot = quat_to_mat(quat)
-    up = int(np.argmax(np.abs(rot[2])))
+    up = _most_vertical(rot)
     axis = rot[:, up] * math.copysign(1.0, rot[2, up])
     return float(axis[0]), float(axis[1]), float(axis[2])
+
+
+def _most_vertical(rot: np.ndarray) -> int:
+    """Which of a rotation's axes (columns) is nearest the world's vertical."""
+    return int(np.argmax(np.abs(rot[2])))
 
 
 def quat_to_mat(quat: np.ndarray) -> np.ndarray:
