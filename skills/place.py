@@ -50,13 +50,14 @@ class PlaceConfig:
     # in a row, Hanoi DR seed 1019 at 057c112)
     max_drop: float = 0.08
     max_hands_ahead: float = 0.06  # m of the hands' lead on the held box's centre heeded
-    # m a held box may hang ahead of the hand points and still be set down from where the
-    # hands are; one further ahead (gripped near its back face, out at arm's length, as
-    # mid-stack pickups leave it) is set down with the robot standing back by the rest, the
-    # hands that much short of the target (traced, Hanoi seeds 1010-1016: boxes held
-    # 10-15 cm further ahead than usual came to rest 11-15 cm beyond their floor targets,
-    # off their towers, and the walks to them later took the knees into them)
-    max_box_ahead: float = 0.06
+    # While the box comes down, the hands follow where it hangs in them, from fresh
+    # detections (traced, skill bench floor-move and first-move: set down from where it
+    # hung when lowering began, the box slid 1-2 cm forwards in the palms on the way
+    # down and came to rest 1-5 cm beyond its target, never short of it).  The hands'
+    # offset from the box's centre is low-passed over this many s ...
+    track_time: float = 0.3
+    track_range: float = 0.03  # ... and moves at most this far from where it was planned
+    withdraw: float = 0.20  # m the open hands draw back, straight and level
     # N the feet's total load may fall below its level at the start of lowering before the
     # box counts as resting: the support takes the box's weight (~20-30 N) and any push
     # (traced: a box that hung lower than seen met the floor while the body came down, the
@@ -159,7 +160,8 @@ class Place(ManipulationSkill):
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
         self._sent: dict | None = None  # the hand targets sent on the last descend tick
         self.hands_ahead = 0.0  # m the hand points are ahead of the held box's centre
-        self.stand_back = 0.0  # m further back than the standoff, for a box held far ahead
+        self.planned_ahead = 0.0  # hands_ahead as planned, before tracking the box
+        self.hands_distance = 0.0  # m ahead of the robot the hands are at the standoff
         self._load: list[float] = []  # the feet's total load early in the lowering (N)
         self.released = False  # the hands have let go of the box (read by the executor)
         self.held_pitch: float | None = None  # palm pitch the box was held at when Place began
@@ -251,16 +253,16 @@ class Place(ManipulationSkill):
             # below them, comes forwards by offset * sin(lean)
             turn = float(np.clip(lean, -cfg.level_range, cfg.level_range))
             ahead -= offset * math.sin(turn)
-        # Never drawn in for a box ahead of the hands by up to max_box_ahead (stack boxes
-        # hang so, about 6 cm): drawn in from where the robot stands, the withdraw ended
-        # with the hands that much nearer, the hips tilted on past the hinge and the G1
-        # went down (Hanoi seed 1017, move 1).  Beyond it, the robot stands back instead.
-        self.stand_back = max(0.0, -ahead - cfg.max_box_ahead)
-        self.hands_ahead = float(np.clip(ahead, 0.0, cfg.max_hands_ahead)) - self.stand_back
+        # The hands go where the box, as it hangs in them, lands on the target: beyond it
+        # by the box's lag (at most max_hands_ahead), short of it by the box's lead.  A box
+        # leading by more than forward_slack (gripped near its back face, as mid-stack
+        # pickups leave it) has the robot stand back instead, the hands at the standoff.
+        self.hands_ahead = self.planned_ahead = min(ahead, cfg.max_hands_ahead)
         centre, _ = self._target_in_base(obs)
         floor = self.posture.hinged
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
         distance = standoff_distance(depth, self.body, floor=floor, placing=True)
+        self.hands_distance = distance
         # Where the hands go, not the box, must be in their range; the robot stands so
         # that they are at the standoff distance (traced, Hanoi seed 1011: a box 7 cm
         # behind the hands had them 6 cm beyond a target already at the hinge's reach, and
@@ -380,8 +382,19 @@ class Place(ManipulationSkill):
         )
         self._enter("approach", obs)
 
+    def _track_box(self, obs: Observation) -> None:
+        """Move ``hands_ahead`` towards the held box's offset from the hands, as seen now."""
+        offsets = self._grip_offsets(obs)
+        if offsets is None:
+            return
+        cfg = self.config
+        low, high = self.planned_ahead - cfg.track_range, self.planned_ahead + cfg.track_range
+        want = float(np.clip(offsets[0], low, min(high, cfg.max_hands_ahead)))
+        self.hands_ahead += (want - self.hands_ahead) * min(1.0, SKILL_DT / cfg.track_time)
+
     def _phase_lower(self, obs: Observation) -> Directive:
         cfg, posture = self.config, self.posture
+        self._track_box(obs)
         centre, yaw = self._target_in_base(obs)
         centre = self._for_hands(centre)
         clear = posture.hand_z + cfg.clearance
@@ -397,6 +410,7 @@ class Place(ManipulationSkill):
 
     def _phase_descend(self, obs: Observation) -> Directive:
         cfg, posture = self.config, self.posture
+        self._track_box(obs)
         centre, yaw = self._target_in_base(obs)
         centre = self._for_hands(centre)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.descend_time))
@@ -450,7 +464,12 @@ class Place(ManipulationSkill):
         centre, yaw, hand_z = self.release_at
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.withdraw_time))
         # Straight back, level: the open hands slide off the box's sides without lifting it.
-        back = replace_x(centre, float(centre[0]) - 0.20 * alpha)
+        # Hands drawn in for a box ahead of them end where they would have from the
+        # standoff: drawn back the full length from nearer, the hips tilted on past the
+        # hinge and the G1 went down (Hanoi seed 1017, move 1, at 9f301cc's parent).
+        x = float(centre[0])
+        end = min(max(x, self.hands_distance) - cfg.withdraw, x - cfg.withdraw / 2)
+        back = replace_x(centre, x + alpha * (end - x))
         hands = self._hands(back, yaw, hand_z, -open_margin(self.grip, self.posture.hinged))
         if self._in_phase(obs) > cfg.withdraw_time:
             self._enter("rise", obs)

@@ -680,10 +680,10 @@ def test_place_drops_a_box_gripped_below_its_centre_the_last_few_cm():
 def test_place_sends_the_hands_as_far_beyond_the_target_as_they_lead_the_box():
     # Seen 4 cm behind the hand points (it slid back in the grip), the box is set down with
     # the hands 4 cm beyond the target, so that it lands on it, not short of it; a lead
-    # beyond max_hands_ahead counts as that much; a box ahead of the hands draws them
-    # no nearer.
+    # beyond max_hands_ahead counts as that much; a box 2 cm ahead of the hands has them
+    # 2 cm short of the target.
     target = (0.36, 0.0, 0.0)
-    cases = ((0.36, 0.04), (0.25, PlaceConfig().max_hands_ahead), (0.46, 0.0))
+    cases = ((0.36, 0.04), (0.25, PlaceConfig().max_hands_ahead), (0.42, -0.02))
     for box_x, lead in cases:
         held = BoxObservation("b1", np.array([box_x, 0.0, 0.85]), 0.0, np.full(3, 0.28))
         hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
@@ -695,6 +695,43 @@ def test_place_sends_the_hands_as_far_beyond_the_target_as_they_lead_the_box():
         assert place.hands_ahead == pytest.approx(lead)
         x = np.mean([hand[0] for hand in directive.hands.values()])
         assert x == pytest.approx(min(target[0] + lead, place.posture.reach))
+
+
+def test_place_hands_follow_the_box_as_it_slides_in_them_while_lowering():
+    # Planned with the box 1 cm ahead of the hands; seen 3 cm ahead while lowering, the
+    # hands' offset moves towards -3 cm (low-passed), never past the tracking range.
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+
+    def box(x):
+        return BoxObservation("b1", np.array([x, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+
+    place = Place()
+    place.start(_obs(boxes={"b1": box(0.41)}, hands=hands), PlaceParams("b1", (0.36, 0, 0)))
+    place.step(_obs(boxes={"b1": box(0.41)}, hands=hands))
+    assert place.phase == "lower" and place.hands_ahead == pytest.approx(-0.01)
+    offsets = []
+    for k in range(1, 60):
+        place.step(_obs(0.02 * k, boxes={"b1": box(0.43)}, hands=hands))
+        offsets.append(place.hands_ahead)
+    assert offsets[0] < -0.01 and offsets[0] > -0.02  # low-passed, not a jump
+    assert offsets[-1] == pytest.approx(-0.03, abs=1e-3)
+    place = Place()
+    place.start(_obs(boxes={"b1": box(0.41)}, hands=hands), PlaceParams("b1", (0.36, 0, 0)))
+    for k in range(60):  # seen 8 cm ahead: no further than the range from the plan
+        place.step(_obs(0.02 * k, boxes={"b1": box(0.41 if k == 0 else 0.48)}, hands=hands))
+    assert place.hands_ahead == pytest.approx(-0.01 - PlaceConfig().track_range, abs=1e-3)
+
+
+def test_place_withdraw_from_drawn_in_hands_ends_where_it_would_from_the_standoff():
+    place = Place()
+    place.hands_distance = 0.40
+    place.posture = posture_for(0.14, G1_BODY, 0.26)  # the floor's hip hinge
+    withdraw = PlaceConfig().withdraw
+    for x, end in ((0.36, 0.40 - withdraw), (0.44, 0.44 - withdraw)):
+        place.release_at = (np.array([x, 0.0, 0.0]), 0.0, place.posture.hand_z)
+        place.phase, place.since = "withdraw", 0.0
+        directive = place._phase_withdraw(_obs(t=1.9))
+        assert np.mean([hand[0] for hand in directive.hands.values()]) == pytest.approx(end)
 
 
 def test_place_steps_in_when_the_hands_must_go_beyond_a_target_at_their_reach():
@@ -713,26 +750,25 @@ def test_place_steps_in_when_the_hands_must_go_beyond_a_target_at_their_reach():
 
 
 def test_place_stands_back_for_a_box_held_far_ahead_of_the_hands():
-    # Gripped near its back face, the box's centre is 15 cm ahead of the hand points: 9 cm
-    # more than max_box_ahead.  Where the robot stands, the target is too close, so it
-    # steps back by those 9 cm; from there the hands go 9 cm short of the target.
+    # Gripped near its back face, the box's centre is 15 cm ahead of the hand points: more
+    # than forward_slack.  Where the robot stands, the hands would come 15 cm short of
+    # the standoff, so it steps back by those 15 cm; from there the hands go 15 cm short
+    # of the target, at the standoff, and the box lands on it.
     hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
     held = BoxObservation("b1", np.array([0.55, 0.0, 0.85]), 0.0, np.full(3, 0.28))
-    excess = 0.15 - PlaceConfig().max_box_ahead
     place = Place()
     place.start(_obs(boxes={"b1": held}, hands=hands), PlaceParams("b1", (0.40, 0.0, 0.0)))
     place.step(_obs(boxes={"b1": held}, hands=hands))
     assert place.phase == "approach"
-    assert place.stand_back == pytest.approx(excess)
     standoff = standoff_distance(0.28, floor=True, placing=True)
-    assert place.approach.target[0] == pytest.approx(0.40 - standoff - excess)
-    far = 0.40 + excess  # the target, seen from where the robot stood back to
+    assert place.approach.target[0] == pytest.approx(0.40 - standoff - 0.15)
+    far = standoff + 0.15  # the target, seen from where the robot stood back to
     place = Place()
     place.start(_obs(boxes={"b1": held}, hands=hands), PlaceParams("b1", (far, 0.0, 0.0)))
     directive = place.step(_obs(boxes={"b1": held}, hands=hands))
     assert place.phase == "lower", place.status.reason
     x = np.mean([hand[0] for hand in directive.hands.values()])
-    assert x == pytest.approx(far - excess)
+    assert x == pytest.approx(far - 0.15)
 
 
 def test_place_steps_back_with_the_empty_hands_held_forwards():
