@@ -63,6 +63,10 @@ class PlaceConfig:
     # (traced: a box that hung lower than seen met the floor while the body came down, the
     # hands pressed on, the feet lost 140 N and the G1 tipped over backwards)
     unload: float = 20.0
+    # s the feet must stay unloaded so: a one-tick dip of 60 N from a foot's impact while
+    # the body came down read as the box resting 40 cm up, the hands let go and the G1
+    # fell (traced, Hanoi nominal seed 1022 at 60ebd19, moves 2 and 4)
+    unload_time: float = 0.1
     load_window: float = 0.5  # s at the start of lowering over which the feet's load is taken
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
@@ -163,6 +167,7 @@ class Place(ManipulationSkill):
         self.planned_ahead = 0.0  # hands_ahead as planned, before tracking the box
         self.hands_distance = 0.0  # m ahead of the robot the hands are at the standoff
         self._load: list[float] = []  # the feet's total load early in the lowering (N)
+        self._unloaded_since: float | None = None  # s; when the feet's load last fell low
         self.released = False  # the hands have let go of the box (read by the executor)
         self.held_pitch: float | None = None  # palm pitch the box was held at when Place began
         self.levelled = False  # the box has been levelled (once per Place)
@@ -171,6 +176,7 @@ class Place(ManipulationSkill):
     def _start(self, obs: Observation, params: PlaceParams) -> None:
         self.params = params
         self._load = []
+        self._unloaded_since = None
         self.released = False
         self.palm_pitch = held_palm_pitch(obs, self.grip)
         self.held_pitch = self.palm_pitch
@@ -287,6 +293,7 @@ class Place(ManipulationSkill):
             self._start_approach(obs, distance - self.hands_ahead)
             return self.hold_directive(obs)
         self._load = []
+        self._unloaded_since = None
         if self._levels() and abs(lean) > cfg.level_lean and not self.levelled:
             self.levelled = True
             self._enter("level", obs)
@@ -370,7 +377,12 @@ class Place(ManipulationSkill):
         if self.phase == "lower" and self._in_phase(obs) < self.config.load_window:
             self._load.append(total)
             return False
-        return bool(self._load) and total < float(np.mean(self._load)) - self.config.unload
+        if not self._load or total >= float(np.mean(self._load)) - self.config.unload:
+            self._unloaded_since = None
+            return False
+        if self._unloaded_since is None:
+            self._unloaded_since = obs.time
+        return obs.time - self._unloaded_since >= self.config.unload_time - 1e-9
 
     def _start_approach(self, obs: Observation, distance: float) -> None:
         x, y, _ = self.params.location

@@ -875,13 +875,18 @@ def _loaded(t: float, total: float) -> Observation:
     return obs
 
 
-def test_place_tells_the_box_rests_from_the_feet_losing_load():
+def test_place_tells_the_box_rests_from_the_feet_staying_unloaded():
     place = Place()
     place.phase, place.since = "lower", 0.0
     for k in range(25):  # the first 0.5 s of lowering: the load with the box held
         assert not place._support_took_load(_loaded(0.02 * k, 360.0 + (k % 3)))
     assert not place._support_took_load(_loaded(1.0, 350.0))  # sway, not a support
-    assert place._support_took_load(_loaded(1.2, 330.0))  # the floor took the box
+    # A one-tick dip (a foot's impact) is not the box resting; the load must stay low.
+    assert not place._support_took_load(_loaded(1.1, 295.0))
+    assert not place._support_took_load(_loaded(1.12, 355.0))
+    assert not place._support_took_load(_loaded(1.2, 330.0))  # the floor took the box ...
+    assert not place._support_took_load(_loaded(1.26, 330.0))
+    assert place._support_took_load(_loaded(1.3, 331.0))  # ... and keeps it, 0.1 s on
     # Without foot force sensors there is no such signal.
     assert not Place()._support_took_load(_obs(1.2))
 
