@@ -58,6 +58,9 @@ class PlaceConfig:
     track_time: float = 0.3
     track_range: float = 0.03  # ... and moves at most this far from where it was planned
     withdraw: float = 0.20  # m the open hands draw back, straight and level
+    # m a held box may hang ahead of the hand points in a Place onto a stack and still be
+    # set down from where the hands are; the robot stands back by the rest
+    max_box_ahead: float = 0.06
     # N the feet's total load may fall below its level at the start of lowering before the
     # box counts as resting: the support takes the box's weight (~20-30 N) and any push
     # (traced: a box that hung lower than seen met the floor while the body came down, the
@@ -259,11 +262,20 @@ class Place(ManipulationSkill):
             # below them, comes forwards by offset * sin(lean)
             turn = float(np.clip(lean, -cfg.level_range, cfg.level_range))
             ahead -= offset * math.sin(turn)
-        # The hands go where the box, as it hangs in them, lands on the target: beyond it
-        # by the box's lag (at most max_hands_ahead), short of it by the box's lead.  A box
-        # leading by more than forward_slack (gripped near its back face, as mid-stack
-        # pickups leave it) has the robot stand back instead, the hands at the standoff.
-        self.hands_ahead = self.planned_ahead = min(ahead, cfg.max_hands_ahead)
+        if self._follows_box():
+            # The hands go where the box, as it hangs in them, lands on the target: beyond
+            # it by the box's lag (at most max_hands_ahead), short of it by the box's lead.
+            # A box leading by more than forward_slack (gripped near its back face, as
+            # mid-stack pickups leave it) has the robot stand back, hands at the standoff.
+            self.hands_ahead = min(ahead, cfg.max_hands_ahead)
+        else:
+            # Onto a stack, as before: a lead of up to max_box_ahead is set down from where
+            # the hands are, and the robot stands back by the rest (following the box
+            # there, b2 came to rest on b3's edge and tipped over: Hanoi nominal seed 1020
+            # at 60ebd19 and 1e536b6, where it completed before)
+            stand_back = max(0.0, -ahead - cfg.max_box_ahead)
+            self.hands_ahead = float(np.clip(ahead, 0.0, cfg.max_hands_ahead)) - stand_back
+        self.planned_ahead = self.hands_ahead
         centre, _ = self._target_in_base(obs)
         floor = self.posture.hinged
         depth = max(float(self.size[0]), stack_depth(obs, self.params.location[:2], params.box))
@@ -394,10 +406,14 @@ class Place(ManipulationSkill):
         )
         self._enter("approach", obs)
 
+    def _follows_box(self) -> bool:
+        """The hands go, and follow, where the box hangs in them: on the floor (hip hinge)."""
+        return self.posture is not None and self.posture.hinged
+
     def _track_box(self, obs: Observation) -> None:
         """Move ``hands_ahead`` towards the held box's offset from the hands, as seen now."""
         offsets = self._grip_offsets(obs)
-        if offsets is None:
+        if offsets is None or not self._follows_box():
             return
         cfg = self.config
         low, high = self.planned_ahead - cfg.track_range, self.planned_ahead + cfg.track_range
