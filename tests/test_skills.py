@@ -722,6 +722,25 @@ def test_place_hands_follow_the_box_as_it_slides_in_them_while_lowering():
     assert place.hands_ahead == pytest.approx(-0.01 - PlaceConfig().track_range, abs=1e-3)
 
 
+def test_place_onto_a_stack_neither_draws_the_hands_in_nor_follows_the_box():
+    # Set down on a raised support (no hip hinge): a lead of up to max_box_ahead is set
+    # down from where the hands are, and a box sliding in them is not followed.
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+
+    def box(x):
+        return BoxObservation("b1", np.array([x, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+
+    place = Place()
+    params = PlaceParams("b1", (0.36, 0, 0), support_height=0.45)
+    place.start(_obs(boxes={"b1": box(0.43)}, hands=hands), params)
+    place.step(_obs(boxes={"b1": box(0.43)}, hands=hands))
+    assert place.phase == "lower" and not place.posture.hinged
+    assert place.hands_ahead == 0.0
+    for k in range(1, 60):
+        place.step(_obs(0.02 * k, boxes={"b1": box(0.45)}, hands=hands))
+    assert place.hands_ahead == 0.0
+
+
 def test_place_withdraw_from_drawn_in_hands_ends_where_it_would_from_the_standoff():
     place = Place()
     place.hands_distance = 0.40
