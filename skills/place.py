@@ -270,10 +270,9 @@ class Place(ManipulationSkill):
             self.hands_ahead = min(ahead, cfg.max_hands_ahead)
         else:
             # Onto a stack, as before: a lead of up to max_box_ahead is set down from where
-            # the hands are, and the robot stands back by the rest (with the hands drawn
-            # in for the lead there, b2 came down 16 cm short of b3's centre, on its near
-            # edge, and tipped over: Hanoi nominal seed 1020 at 60ebd19 and 1e536b6; the
-            # episode completed before)
+            # the hands are, and the robot stands back by the rest (with the floor's rule
+            # here, b2 came down 16 cm short of b3's centre, on its near edge, and tipped
+            # over: Hanoi nominal seed 1020 at 60ebd19 and 1e536b6; it completed before)
             stand_back = max(0.0, -ahead - cfg.max_box_ahead)
             self.hands_ahead = float(np.clip(ahead, 0.0, cfg.max_hands_ahead)) - stand_back
         self.planned_ahead = self.hands_ahead
