@@ -30,9 +30,12 @@ from skills.manipulation import ManipulationSkill
 from skills.reach import Posture, ReachError, posture_for
 from skills.routing import free_travel
 from skills.standoff import stack_depth, standoff_distance
-from wbc.directive import Directive
+from wbc.directive import Directive, DirectiveLimits
 
 Pose = tuple[float, float, float]
+
+
+PALM_PITCH_RANGE = DirectiveLimits().palm_pitch  # rad; what a directive's palms may ask
 
 
 @dataclass(frozen=True)
@@ -328,7 +331,11 @@ class Place(ManipulationSkill):
         cfg = self.config
         pitch = self.palm_pitch - cfg.level_gain * lean * SKILL_DT
         low, high = self.held_pitch - cfg.level_range, self.held_pitch + cfg.level_range
-        self.palm_pitch = float(np.clip(pitch, low, high))
+        # Never past the directive's range: a box held at 1.2 rad and leaning back asked
+        # for 1.6035, and the invalid directive ended the episode (Hanoi DR seed 1022 at
+        # 643c09b)
+        valid_low, valid_high = PALM_PITCH_RANGE
+        self.palm_pitch = float(np.clip(pitch, max(low, valid_low), min(high, valid_high)))
 
     def _phase_level(self, obs: Observation) -> Directive:
         lean = self._held_lean(obs)

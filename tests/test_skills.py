@@ -663,6 +663,20 @@ def test_place_levels_a_box_no_further_than_its_range():
     assert place.phase == "lower"  # given up levelling
 
 
+def test_place_levels_the_palms_no_further_than_a_directive_may_ask():
+    from wbc.directive import DirectiveLimits
+
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    place = Place()
+    place.start(_obs(boxes={"b1": _leaning(-40.0)}, hands=hands), PlaceParams("b1", (0.34, 0, 0)))
+    high = DirectiveLimits().palm_pitch[1]
+    assert place.held_pitch + place.config.level_range > high  # the level range reaches past
+    for k in range(80):
+        directive = place.step(_obs(0.02 * k, boxes={"b1": _leaning(-40.0)}, hands=hands))
+        directive.validate(DirectiveLimits())
+    assert place.phase == "level" and place.palm_pitch == pytest.approx(high)
+
+
 def test_place_drops_a_box_gripped_below_its_centre_the_last_few_cm():
     # Gripped 2 cm below its centre, a 0.24 m box on the floor would need the hands at
     # 0.105 m, below their lowest (0.17 m): it is let go from there, 6.5 cm up.
