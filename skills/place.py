@@ -69,9 +69,9 @@ class PlaceConfig:
     # (traced: a box that hung lower than seen met the floor while the body came down, the
     # hands pressed on, the feet lost 140 N and the G1 tipped over backwards)
     unload: float = 20.0
-    # s the feet must stay unloaded so: a one-tick dip of 60 N from a foot's impact while
-    # the body came down read as the box resting 40 cm up, the hands let go and the G1
-    # fell (traced, Hanoi nominal seed 1022 at 60ebd19, moves 2 and 4)
+    # s the feet must stay unloaded so: a one-tick dip is no sign of a support (Hanoi
+    # nominal seed 1022 at 60ebd19: a 60 N dip let go of b2 40 cm up; it came as the G1
+    # began to fall, and holding on, at 1e536b6, did not keep it up)
     unload_time: float = 0.1
     load_window: float = 0.5  # s at the start of lowering over which the feet's load is taken
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
