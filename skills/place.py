@@ -59,7 +59,7 @@ class PlaceConfig:
     # down and came to rest 1-5 cm beyond its target, never short of it).  The hands'
     # offset from the box's centre is low-passed over this many s ...
     track_time: float = 0.3
-    track_range: float = 0.03  # ... and moves at most this far from where it was planned
+    track_range: float = 0.03  # ... and is drawn in at most this far from where it was planned
     withdraw: float = 0.20  # m the open hands draw back, straight and level
     # m a held box may hang ahead of the hand points in a Place onto a stack and still be
     # set down from where the hands are; the robot stands back by the rest
@@ -423,8 +423,11 @@ class Place(ManipulationSkill):
         if offsets is None or not self._follows_box():
             return
         cfg = self.config
-        low, high = self.planned_ahead - cfg.track_range, self.planned_ahead + cfg.track_range
-        want = float(np.clip(offsets[0], low, min(high, cfg.max_hands_ahead)))
+        # Drawn in only, never sent further out: the traced slide was forwards; the hands
+        # were 3 cm beyond the plan for a box seen lagging when the G1 fell in the hinge
+        # (Hanoi nominal seed 1022 at 643c09b; with this, it passed there)
+        low = self.planned_ahead - cfg.track_range
+        want = float(np.clip(offsets[0], low, self.planned_ahead))
         self.hands_ahead += (want - self.hands_ahead) * min(1.0, SKILL_DT / cfg.track_time)
 
     def _phase_lower(self, obs: Observation) -> Directive:

@@ -713,7 +713,8 @@ def test_place_sends_the_hands_as_far_beyond_the_target_as_they_lead_the_box():
 
 def test_place_hands_follow_the_box_as_it_slides_in_them_while_lowering():
     # Planned with the box 1 cm ahead of the hands; seen 3 cm ahead while lowering, the
-    # hands' offset moves towards -3 cm (low-passed), never past the tracking range.
+    # hands' offset moves towards -3 cm (low-passed), never past the tracking range, and
+    # never out beyond the plan.
     hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
 
     def box(x):
@@ -734,6 +735,11 @@ def test_place_hands_follow_the_box_as_it_slides_in_them_while_lowering():
     for k in range(60):  # seen 8 cm ahead: no further than the range from the plan
         place.step(_obs(0.02 * k, boxes={"b1": box(0.41 if k == 0 else 0.48)}, hands=hands))
     assert place.hands_ahead == pytest.approx(-0.01 - PlaceConfig().track_range, abs=1e-3)
+    place = Place()
+    place.start(_obs(boxes={"b1": box(0.41)}, hands=hands), PlaceParams("b1", (0.36, 0, 0)))
+    for k in range(60):  # seen lagging the hands: they are not sent further out
+        place.step(_obs(0.02 * k, boxes={"b1": box(0.41 if k == 0 else 0.38)}, hands=hands))
+    assert place.hands_ahead == pytest.approx(-0.01)
 
 
 def test_place_onto_a_stack_neither_draws_the_hands_in_nor_follows_the_box():
