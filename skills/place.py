@@ -181,8 +181,7 @@ class Place(ManipulationSkill):
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
         self.params = params
-        self._load = []
-        self._unloaded_since = None
+        self._reset_load()
         self.released = False
         self.palm_pitch = held_palm_pitch(obs, self.grip)
         self.held_pitch = self.palm_pitch
@@ -307,8 +306,7 @@ class Place(ManipulationSkill):
                 return self.hold_directive(obs)
             self._start_approach(obs, distance - self.hands_ahead)
             return self.hold_directive(obs)
-        self._load = []
-        self._unloaded_since = None
+        self._reset_load()
         if self._levels() and abs(lean) > cfg.level_lean and not self.levelled:
             self.levelled = True
             self._enter("level", obs)
@@ -385,6 +383,11 @@ class Place(ManipulationSkill):
         box = obs.boxes.get(self.params.box)
         return None if box is None or box.age > self.config.fresh else box
 
+    def _reset_load(self) -> None:
+        """Forget the feet's load: it is taken afresh at the start of the next lowering."""
+        self._load = []
+        self._unloaded_since = None
+
     def _support_took_load(self, obs: Observation) -> bool:
         """The feet carry less than they did early in the lowering: the box rests on something.
 
@@ -419,8 +422,10 @@ class Place(ManipulationSkill):
 
     def _track_box(self, obs: Observation) -> None:
         """Move ``hands_ahead`` towards the held box's offset from the hands, as seen now."""
+        if not self._follows_box():
+            return
         offsets = self._grip_offsets(obs)
-        if offsets is None or not self._follows_box():
+        if offsets is None:
             return
         cfg = self.config
         # Drawn in only, never sent further out: the traced slide was forwards; the hands
