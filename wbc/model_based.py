@@ -23,6 +23,7 @@ from wbc.estimator import BaseEstimator, yaw_of
 from wbc.gait import FootPose, Gait, GaitConfig
 from wbc.robot_model import SIDES, RobotModel
 from wbc.signals import JointTargets, Proprioception
+from wbc.support import clip_to_polygon, convex_hull
 
 log = logging.getLogger(__name__)
 GRAVITY = 9.81
@@ -64,6 +65,13 @@ class WBCConfig:
     # destabilizes without any (measured: 5 ms falls within 5 s on nominal dynamics)
     damping_compensation: float = 1.0  # share of the spec's nominal joint damping fed forward
     w_posture_legs: float = 0.02  # legs follow the tasks; posture only regularizes them
+    # The ZMP and the DCM's "inside the feet" are kept to the soles' convex hull (True) or
+    # to the box round them in the heading frame (False, before 2026-12-24).  The two are
+    # the same for feet side by side, but a capture step leaves them split along a
+    # diagonal, and the box covers floor neither foot touches: traced (Hanoi DR seed
+    # 1024, rising from a stack Place) after a 20 cm capture step the DCM was outside the
+    # hull 0.85 s before it left the box, 9 cm out by then; the next step came too late.
+    support_hull: bool = True
     max_accel: float = 0.6  # m/s² ramp of the commanded base velocity
     still_speed: float = 0.03  # m/s: slower counts as not walking (for the ramp order)
     still_yaw_rate: float = 0.05  # rad/s: slower counts as not turning
@@ -907,7 +915,7 @@ class ModelBasedWBC(WholeBodyController):
         return "double" if len(gait.stance) == 2 else gait.stance[0]
 
     def _clip_to_support(self, points_xy: np.ndarray, stance: tuple[str, ...]) -> np.ndarray:
-        """Each point (rows) kept inside the (slightly shrunk) hull of the stance soles."""
+        """Each point (rows) kept inside the (slightly shrunk) stance soles' support."""
         robot = self.robot
         points = np.array(
             [
@@ -916,7 +924,9 @@ class ModelBasedWBC(WholeBodyController):
                 for corner in self._shrunk_soles[side]
             ]
         )
-        # Axis-aligned clipping in the heading frame is enough for a foot or two feet side by side.
+        if self.config.support_hull:
+            return clip_to_polygon(points_xy, convex_hull(points))
+        # The box round the soles, axis-aligned in the heading frame (the old rule).
         rot = self._heading_rotation()[:2, :2]
         centre = points.mean(0)
         local = (points - centre) @ rot
