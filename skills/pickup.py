@@ -53,6 +53,16 @@ class PickupConfig:
     max_yaw_floor: float = math.radians(7.0)
     width_slack: float = 0.015  # m of perception noise on a box as wide as the hands take
     lateral_slack: float = 0.08  # m of sideways box offset the hands make up
+    # the same for a floor box before the first approach: bent over it, the hand on the
+    # far side of a box 5-9 cm off centre came down on its top (traced, Hanoi DR seeds
+    # 1020 and 1028: 60-120 N on the box, the torso stopped pitching, the G1 fell over
+    # backwards within 1.2 s)
+    lateral_slack_floor: float = 0.04
+    # m one open hand may stay above the other while they come down in the hinge: more,
+    # and it rests on the box (the two go down within 2 cm of each other otherwise,
+    # measured on skill bench pickup-floor seeds 0 and 1, centred and 7.5 cm off)
+    blocked_hand: float = 0.05
+    blocked_time: float = 0.1  # s it must stay so
     forward_slack: float = 0.06  # m closer than the standoff distance the hands make up
     # m further than the standoff distance the box may be before the robot steps in: the
     # pelvis moves back ~8 cm into the squat, and a box gripped at arm's length slips out
@@ -128,6 +138,7 @@ class Pickup(ManipulationSkill):
         self.start_z = 0.0
         self.loss = LossDetector(self.grip)
         self.servo = HandServo()
+        self._blocked_since: float | None = None
 
     def _start(self, obs: Observation, params: PickupParams) -> None:
         self.box = params.box
@@ -144,7 +155,34 @@ class Pickup(ManipulationSkill):
     def _step(self, obs: Observation) -> Directive:
         if self.grasp is not None and self.phase in ("lower", "reach"):
             self._track_box(obs)
+            blocked = self._blocked_hand(obs)
+            if blocked is not None:
+                self.fail(blocked)
+                return self.hold_directive(obs)
         return self._run_phase(obs)
+
+    def _blocked_hand(self, obs: Observation) -> str | None:
+        """Why the open hands must not go on down: one rests on the box (None: they may).
+
+        In the hip hinge both hands come down together; one held up by the box's top while
+        the other goes on is pressing on the box, and the height servo would press harder.
+        """
+        hands = obs.diagnostics.hands
+        if not self.posture.hinged or set(hands) != {"left", "right"}:
+            return None
+        gap = float(hands["left"][2] - hands["right"][2])
+        if abs(gap) <= self.config.blocked_hand:
+            self._blocked_since = None
+            return None
+        if self._blocked_since is None:
+            self._blocked_since = obs.time
+        if obs.time - self._blocked_since < self.config.blocked_time:
+            return None
+        side = "left" if gap > 0 else "right"
+        return (
+            f"the {side} hand came down on box {self.box}'s top "
+            f"({abs(gap) * 100:.0f} cm above the other)"
+        )
 
     def _track_box(self, obs: Observation) -> None:
         """Re-express the box in the base frame every tick.
@@ -213,7 +251,10 @@ class Pickup(ManipulationSkill):
         too_far = grasp.centre[0] > reach or (
             self.approach is None and grasp.centre[0] > distance + cfg.forward_tolerance
         )
-        if abs(grasp.centre[1]) > cfg.lateral_slack or too_close or too_far:
+        # Before a floor box is gripped in the hinge, it is first stepped square in front of.
+        first_floor = self.posture.hinged and self.approach is None
+        slack = cfg.lateral_slack_floor if first_floor else cfg.lateral_slack
+        if abs(grasp.centre[1]) > slack or too_close or too_far:
             self._start_approach(obs, grasp, distance)
             return Directive(stand=True)
         self.start_z = float(grasp.centre[2])

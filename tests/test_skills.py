@@ -1044,3 +1044,50 @@ def test_place_after_an_approach_takes_a_target_the_hands_just_reach():
     place.step(_obs(boxes={"b1": held}))
     assert place.status.status is SkillStatus.RUNNING, place.status.reason
     assert place.phase == "lower"
+
+
+def _floor_pickup_lowering(box_y: float = 0.0) -> tuple[Pickup, BoxObservation]:
+    """A Pickup of a floor box square ahead, stepped through to its lowering."""
+    ahead = standoff_distance(0.27, floor=True)
+    box = BoxObservation("b1", np.array([ahead, box_y, 0.14]), 0.0, np.full(3, 0.27))
+    pickup = Pickup()
+    obs = _obs(boxes={"b1": box})
+    pickup.start(obs, PickupParams("b1"))
+    for _ in range(3):
+        pickup.step(obs)
+    return pickup, box
+
+
+def test_a_floor_box_off_centre_is_stepped_square_in_front_of_before_the_hinge():
+    # 6 cm to the side: a stacked box's hands make that up, a floor box's far hand came
+    # down on its top (Hanoi DR seeds 1020, 1028).
+    pickup, _ = _floor_pickup_lowering(box_y=-0.06)
+    assert pickup.phase == "approach"
+    ahead = standoff_distance(0.27)
+    stacked = BoxObservation("b1", np.array([ahead, -0.06, 0.66]), 0.0, np.full(3, 0.27))
+    squat = Pickup()
+    obs = _obs(boxes={"b1": stacked})
+    squat.start(obs, PickupParams("b1"))
+    for _ in range(3):
+        squat.step(obs)
+    assert squat.phase == "lower"
+
+
+def test_a_hand_held_up_by_the_box_top_while_the_other_goes_down_fails_the_pickup():
+    pickup, box = _floor_pickup_lowering()
+    assert pickup.phase == "lower" and pickup.posture.hinged
+    level = {"left": np.array([0.4, 0.17, -0.35]), "right": np.array([0.4, -0.17, -0.36])}
+    t = 0.1
+    for _ in range(20):  # together, within 1 cm: it goes on
+        pickup.step(_obs(t, boxes={"b1": box}, hands=level))
+        t += 0.02
+    assert not pickup.status.done
+    blocked = {"left": np.array([0.4, 0.17, -0.42]), "right": np.array([0.4, -0.17, -0.34])}
+    pickup.step(_obs(t, boxes={"b1": box}, hands=blocked))
+    assert not pickup.status.done  # not at once: it must stay so
+    for _ in range(6):
+        t += 0.02
+        directive = pickup.step(_obs(t, boxes={"b1": box}, hands=blocked))
+    assert pickup.status.status is SkillStatus.FAILURE
+    assert "right hand came down on box b1's top" in pickup.status.reason
+    assert directive.base_pitch is None and not directive.hands  # stands up, hands let go

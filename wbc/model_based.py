@@ -65,13 +65,15 @@ class WBCConfig:
     # destabilizes without any (measured: 5 ms falls within 5 s on nominal dynamics)
     damping_compensation: float = 1.0  # share of the spec's nominal joint damping fed forward
     w_posture_legs: float = 0.02  # legs follow the tasks; posture only regularizes them
-    # The ZMP and the DCM's "inside the feet" are kept to the soles' convex hull (True) or
-    # to the box round them in the heading frame (False, before 2026-12-24).  The two are
-    # the same for feet side by side, but a capture step leaves them split along a
-    # diagonal, and the box covers floor neither foot touches: traced (Hanoi DR seed
-    # 1024, rising from a stack Place) after a 20 cm capture step the DCM was outside the
-    # hull 0.85 s before it left the box, 9 cm out by then; the next step came too late.
-    support_hull: bool = True
+    # The ZMP and the DCM's "inside the feet" kept to the soles' convex hull (True) or to
+    # the box round them in the heading frame (False).  The two are the same for feet side
+    # by side, but a capture step leaves them split along a diagonal, and the box covers
+    # floor neither foot touches: traced (Hanoi DR seed 1024, rising from a stack Place)
+    # after a 20 cm capture step the DCM was outside the hull 0.85 s before it left the
+    # box, 9 cm out by then, and the step it then took came too late.  Measured and not
+    # kept (Hanoi seeds 1020-1025 with DR at 647b800): 1 of 6 complete against 4 of 6
+    # with the box, the new falls in lifts and a back-off (docs/wbc.md).
+    support_hull: bool = False
     max_accel: float = 0.6  # m/s² ramp of the commanded base velocity
     still_speed: float = 0.03  # m/s: slower counts as not walking (for the ramp order)
     still_yaw_rate: float = 0.05  # rad/s: slower counts as not turning
