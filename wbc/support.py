@@ -1,9 +1,9 @@
 """The support polygon: the convex hull of the stance soles' corners, and clipping to it.
 
 The ZMP can only be where the feet push on the floor, and the DCM is held only while the
-ZMP can get beyond it.  Both are kept to the hull itself, not to a bounding box: after a
-long capture step the feet stand split along a diagonal, and a box drawn round them
-covers floor that neither foot touches.
+ZMP can get beyond it.  After a long capture step the feet stand split along a diagonal,
+and a box drawn round them covers floor that neither foot touches.  The controller uses
+this hull only with ``WBCConfig.support_hull`` on (off: measured worse, docs/wbc.md).
 """
 
 from __future__ import annotations
