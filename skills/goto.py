@@ -30,7 +30,9 @@ from skills.grip import (
     GripConfig,
     LossDetector,
     carry_forward,
+    carry_height,
     hand_separation,
+    held_lift,
     held_palm_pitch,
     hold_hands,
     palms_for,
@@ -137,6 +139,7 @@ CROWD_MARGIN = 0.06
 CROWD_CLEAR = 0.12
 LEAD_IN_RADIUS = 0.08  # m; the lead-in counts as passed this close (the last leg is straight)
 LEAD_IN_LINE = 0.1  # a robot within this slope of the target's line needs no lead-in
+LIFT_TIME = 2.0  # s over which a carry raises the box to its height over a tall stack
 
 
 @dataclass
@@ -498,18 +501,53 @@ class GoToWithBox(GoTo):
         self.box_depth = 0.30
         self.loss = LossDetector(self.grip)
         self.palm_pitch = self.grip.palm_pitch
+        self.lift = 0.0  # m the box is carried above the carry height (over a tall stack)
+        self._lift_from = 0.0  # m it was held above it at the start
 
     def _start(self, obs: Observation, params: GoToWithBoxParams) -> None:
         self.box_width, self.box_depth = params.box_width, params.box_depth
         self.loss = LossDetector(self.grip)
         self.palm_pitch = held_palm_pitch(obs, self.grip)
+        self._lift_from = held_lift(obs, self.grip, self.palm_pitch)
+        self.lift = max(self._lift_from, self._lift_over_target(obs, params))
         # The box sweeps a disc reaching its far face ahead of the pelvis.
         hand_x = carry_forward(self.grip, self.palm_pitch)
         self.footprint = max(self.body.footprint_radius, hand_x + self.box_depth / 2)
         super()._start(obs, GoToParams(params.target, params.anchor))
 
+    def _lift_over_target(self, obs: Observation, params: GoToWithBoxParams) -> float:
+        """How far above the carry height the box must be held to arrive above the stack
+        it is walked up to (0: it clears it at the carry height).
+
+        The held box's bottom at the carry height is taken from where it hangs in the
+        hands now; the stack is every other perceived box under where the held box will
+        be at the target."""
+        box = obs.boxes.get(params.box)
+        hands = obs.diagnostics.hands
+        if box is None or set(hands) != {"left", "right"}:
+            return 0.0
+        x, y, yaw = params.target
+        ahead = carry_forward(self.grip, self.palm_pitch)
+        spot = (x + ahead * math.cos(yaw), y + ahead * math.sin(yaw))
+        reach = max(params.box_width, params.box_depth)  # centres closer than this overlap
+        tops = [
+            float(other.pos[2] + other.size[2] / 2)
+            for name, other in obs.boxes.items()
+            if name != params.box and math.dist(other.pos[:2], spot) < reach
+        ]
+        if not tops:
+            return 0.0
+        hands_z = float(np.mean([hand[2] for hand in hands.values()]))
+        below_hands = obs.base_height + hands_z - float(box.pos[2] - box.size[2] / 2)
+        bottom = self.body.nominal_height + carry_height(self.grip, self.palm_pitch) - below_hands
+        lift = max(tops) + self.grip.tall_stack_margin - bottom
+        return lift if lift >= self.grip.min_lift else 0.0
+
     def arms(self, obs: Observation) -> dict:
-        hands = hold_hands(self.box_width, self.grip, self.palm_pitch)
+        # Raised (or let down) to the carry's height over the first LIFT_TIME seconds.
+        share = min(1.0, self.elapsed(obs) / LIFT_TIME)
+        lift = self._lift_from + share * (self.lift - self._lift_from)
+        hands = hold_hands(self.box_width, self.grip, self.palm_pitch, lift)
         return {"hands": hands, "palms": palms_for(hands, self.grip, self.palm_pitch)}
 
     def check_hold(self, obs: Observation) -> str | None:

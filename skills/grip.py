@@ -77,6 +77,15 @@ class GripConfig:
     turned 13°)."""
     lost_debounce: float = 0.2
     """s the hands must stay closed before the box counts as lost."""
+    lift_slack: float = 0.05
+    """m the measured hands may be above their carry height and still count as carrying
+    there (a skill taking over a box held higher keeps it up)."""
+    tall_stack_margin: float = 0.05
+    """m a carried box's bottom is kept above the top of a stack it is walked up to."""
+    min_lift: float = 0.05
+    """m below which such a lift is not made: in Hanoi with three boxes every carry to a
+    two-box stack arrived with the box's bottom 3.8 cm or more above its top (79 Places
+    onto a stack, seeds 1020-1034) at the carry height."""
 
 
 def squeeze_hands(width: float, forward: float, height: float, inset: float) -> dict:
@@ -116,11 +125,11 @@ def held_palm_pitch(obs: Observation, grip: GripConfig) -> float | None:
 
 
 def carry_directive(
-    width: float, grip: GripConfig, pitch: float | None = None, **components
+    width: float, grip: GripConfig, pitch: float | None = None, lift: float = 0.0, **components
 ) -> Directive:
     """Standing or walking (``components``) with a box ``width`` wide held for carrying,
-    the palms at ``pitch`` (by default the grip's)."""
-    hands = hold_hands(width, grip, pitch)
+    the palms at ``pitch`` (by default the grip's), ``lift`` m above the carry height."""
+    hands = hold_hands(width, grip, pitch, lift)
     return Directive(hands=hands, palms=palms_for(hands, grip, pitch), **components)
 
 
@@ -140,9 +149,23 @@ def carry_height(grip: GripConfig, pitch: float | None = None) -> float:
     return grip.carry_height_hinge if taken_hinged(grip, pitch) else grip.carry_height
 
 
-def hold_hands(width: float, grip: GripConfig, pitch: float | None = None) -> dict:
-    """The carrying hand targets for a box ``width`` wide held at palm ``pitch``."""
-    return squeeze_hands(width, carry_forward(grip, pitch), carry_height(grip, pitch), grip.squeeze)
+def hold_hands(
+    width: float, grip: GripConfig, pitch: float | None = None, lift: float = 0.0
+) -> dict:
+    """The carrying hand targets for a box ``width`` wide held at palm ``pitch``, ``lift``
+    m above the carry height."""
+    height = carry_height(grip, pitch) + lift
+    return squeeze_hands(width, carry_forward(grip, pitch), height, grip.squeeze)
+
+
+def held_lift(obs: Observation, grip: GripConfig, pitch: float | None = None) -> float:
+    """How far (m) above their carry height the hands hold a box now: more than the sag
+    of a heavy box's hands below it (a box carried over a tall stack stays up there)."""
+    hands = obs.diagnostics.hands
+    if set(hands) != {"left", "right"}:
+        return 0.0
+    measured = float(np.mean([hand[2] for hand in hands.values()]))
+    return max(0.0, measured - carry_height(grip, pitch) - grip.lift_slack)
 
 
 def hand_separation(obs: Observation) -> float:

@@ -34,6 +34,7 @@ from skills.reach import (
     hand_targets,
     posture_for,
 )
+from skills.routing import free_travel
 from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive
 
@@ -110,6 +111,18 @@ class PickupConfig:
     # grip (skill bench carry-middle, seeds 1 and 2, nominal and DR)
     squeeze_reach: float = 0.43
     lift_check: float = 0.03  # m the box must rise to count as lifted
+    # A box lifted off a stack taller than three boxes ends the lift with the hands above
+    # their carry height.  Brought down to it where it was lifted, it comes down onto the
+    # box below: traced, 4-box Hanoi seed 0, b1 (2.5 kg, centre 1.09 m up) met b2's top
+    # with 60-110 N as the hands went to the carry height, and the G1 fell backwards.  If
+    # the hands would come down more than ``back_out_drop`` (m), the robot first walks
+    # back ``back_out`` (m, less if a stack is behind) at ``back_out_speed`` (m/s) with the
+    # box held where it was lifted, then lets it down over ``let_down_time`` (s).
+    back_out_drop: float = 0.06
+    back_out: float = 0.40
+    back_out_speed: float = 0.10
+    back_out_keep: float = 0.10  # m kept between the heels and a stack behind
+    let_down_time: float = 2.0
     timeout: float = 40.0
 
 
@@ -139,6 +152,9 @@ class Pickup(ManipulationSkill):
         self.loss = LossDetector(self.grip)
         self.servo = HandServo()
         self._blocked_since: float | None = None
+        self._lifted_hands: dict | None = None  # hand targets at the end of the lift
+        self._back_from: tuple[float, float] | None = None
+        self._back_length = 0.0  # m; the walk back, shortened by a stack behind
 
     def _start(self, obs: Observation, params: PickupParams) -> None:
         self.box = params.box
@@ -339,6 +355,9 @@ class Pickup(ManipulationSkill):
             if risen is not None and box.age < 1.0 and risen < cfg.lift_check:
                 self.fail(f"box did not come up with the hands (rose {risen * 100:.1f} cm)")
                 return self.hold_directive(obs)
+            if self._above_carry():
+                self._start_back_out(obs)
+                return self._phase_back_out(obs)
             self.succeed(obs)
             return self.hold_directive(obs)
         # Stand up with the box where it is (first half), then draw it in (second half):
@@ -365,6 +384,7 @@ class Pickup(ManipulationSkill):
             if not start.hinged and x0 > inner:
                 x = min(x, x0 + rise * (inner - x0))  # in with the rise, not after it
             hands[side] = (x, y0 + draw * (y1 - y0), z)
+        self._lifted_hands = hands
         height = start.base_height + rise * (self.body.nominal_height - start.base_height)
         return Directive(
             stand=True,
@@ -373,3 +393,57 @@ class Pickup(ManipulationSkill):
             hands=self.servo.command(obs, hands),
             palms=palms_for(hands, self.grip, self.palm_pitch),
         )
+
+    def _above_carry(self) -> bool:
+        """The lift left the hands so far above their carry height that letting the box
+        down there would put it on the box it was lifted from."""
+        if self._lifted_hands is None:
+            return False
+        carry = hold_hands(self.grasp.width, self.grip, self.palm_pitch)
+        drop = min(self._lifted_hands[s][2] - carry[s][2] for s in carry)
+        return drop > self.config.back_out_drop
+
+    def _start_back_out(self, obs: Observation) -> None:
+        cfg = self.config
+        x, y, yaw = obs.base_pose
+        self._back_from = (x, y)
+        keep = self.body.heel_reach + cfg.back_out_keep
+        self._back_length = free_travel((x, y), yaw + math.pi, obs.obstacles, keep, cfg.back_out)
+        self._enter("back out", obs)
+
+    def _lifted(self, obs: Observation, hands: dict, **components) -> Directive:
+        """The held box at ``hands`` (height-servoed), the palms as in the lift."""
+        hands = self.servo.command(obs, hands)
+        return Directive(
+            hands=hands, palms=palms_for(hands, self.grip, self.palm_pitch), **components
+        )
+
+    def _phase_back_out(self, obs: Observation) -> Directive:
+        cfg = self.config
+        if self.loss.lost(obs, self.grasp.width):
+            self.fail("box slipped out of the hands while backing away from the stack")
+            return self.hold_directive(obs)
+        moved = math.dist(obs.base_pose[:2], self._back_from)
+        timeout = 3 * cfg.back_out / cfg.back_out_speed
+        if moved >= self._back_length or self._in_phase(obs) > timeout:
+            self._enter("let down", obs)
+            return self._lifted(obs, self._lifted_hands, stand=True)
+        return self._lifted(
+            obs, self._lifted_hands, velocity=(-cfg.back_out_speed, 0.0, 0.0), stand=False
+        )
+
+    def _phase_let_down(self, obs: Observation) -> Directive:
+        cfg = self.config
+        if self.loss.lost(obs, self.grasp.width):
+            self.fail("box slipped out of the hands while letting it down")
+            return self.hold_directive(obs)
+        if self._in_phase(obs) > cfg.let_down_time:
+            self.succeed(obs)
+            return self.hold_directive(obs)
+        share = smoothstep(self._in_phase(obs) / cfg.let_down_time)
+        carry = hold_hands(self.grasp.width, self.grip, self.palm_pitch)
+        hands = {
+            side: tuple(a + share * (b - a) for a, b in zip(self._lifted_hands[side], carry[side]))
+            for side in carry
+        }
+        return self._lifted(obs, hands, stand=True)

@@ -22,6 +22,7 @@ from skills.goto import CARRY_APPROACH_CONFIG, GoToConfig, GoToWithBox, GoToWith
 from skills.grip import (
     GripConfig,
     carry_directive,
+    held_lift,
     held_palm_pitch,
     open_margin,
     squeeze_hands,
@@ -177,6 +178,7 @@ class Place(ManipulationSkill):
         self.released = False  # the hands have let go of the box (read by the executor)
         self.held_pitch: float | None = None  # palm pitch the box was held at when Place began
         self.levelled = False  # the box has been levelled (once per Place)
+        self.lift = 0.0  # m above the carry height the box was held when Place began
 
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
@@ -185,6 +187,7 @@ class Place(ManipulationSkill):
         self.released = False
         self.palm_pitch = held_palm_pitch(obs, self.grip)
         self.held_pitch = self.palm_pitch
+        self.lift = held_lift(obs, self.grip, self.palm_pitch)
         self.levelled = False
         self._enter("plan", obs)
 
@@ -194,7 +197,7 @@ class Place(ManipulationSkill):
 
     def hold_directive(self, obs: Observation) -> Directive:
         if self.phase in ("plan", "approach", "level", "lower", "descend"):
-            return carry_directive(self.width, self.grip, self.palm_pitch, stand=True)
+            return carry_directive(self.width, self.grip, self.palm_pitch, self.lift, stand=True)
         return Directive(stand=True)
 
     def _step(self, obs: Observation) -> Directive:

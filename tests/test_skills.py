@@ -16,7 +16,7 @@ from skills.base import (
     wrap_quarter,
 )
 from skills.body import G1_BODY
-from skills.goto import CROWD_MARGIN, GoTo, GoToConfig, GoToParams
+from skills.goto import CROWD_MARGIN, GoTo, GoToConfig, GoToParams, GoToWithBox, GoToWithBoxParams
 from skills.grip import GripConfig, LossDetector
 from skills.pickup import Pickup, PickupConfig, PickupParams
 from skills.place import Place, PlaceConfig, PlaceParams
@@ -38,6 +38,7 @@ from skills.standoff import (
     standoff_pose,
 )
 from wbc.controller import Diagnostics
+from wbc.directive import Directive
 from wbc.signals import Proprioception
 
 
@@ -527,7 +528,6 @@ def test_a_held_box_keeps_the_palm_pitch_it_was_taken_with():
 
 
 def test_a_box_taken_with_the_hip_hinge_is_carried_further_ahead_and_lower():
-    from skills.goto import GoToWithBox, GoToWithBoxParams
     from skills.grip import hold_hands
 
     grip = GripConfig(
@@ -1091,3 +1091,99 @@ def test_a_hand_held_up_by_the_box_top_while_the_other_goes_down_fails_the_picku
     assert pickup.status.status is SkillStatus.FAILURE
     assert "right hand came down on box b1's top" in pickup.status.reason
     assert directive.base_pitch is None and not directive.hands  # stands up, hands let go
+
+
+def _stack_top_pickup(centre_z: float) -> tuple[Pickup, list[tuple[str, float, Directive]]]:
+    """Run a Pickup of a box on a stack's top, centre ``centre_z`` up, with a stand-in
+    that walks as commanded and holds the box where the hands are sent; the phase, the
+    pelvis's x and the directive of every tick."""
+    width = 0.27
+    ahead = standoff_distance(width)
+    pickup = Pickup()
+    pose = np.zeros(3)
+    box = BoxObservation("b1", np.array([ahead, 0.0, centre_z]), 0.0, np.full(3, width))
+    grip = pickup.grip
+    held = {"left": np.array([0.4, width / 2 + grip.palm_offset, 0.2])}
+    held["right"] = held["left"] * np.array([1.0, -1.0, 1.0])
+    stack = Obstacle("l1", ahead, 0.0, 0.25)
+    obs = _obs(boxes={"b1": box}, obstacles=[stack])
+    pickup.start(obs, PickupParams("b1"))
+    log = []
+    t = 0.0
+    while not pickup.status.done and t < 60.0:
+        directive = pickup.step(obs)
+        log.append((pickup.phase, float(pose[0]), directive))
+        if not directive.stand and directive.velocity is not None:
+            pose[0] += 0.02 * directive.velocity[0]
+        if directive.hands and pickup.phase not in ("perceive", "approach", "lower", "reach"):
+            # The box goes where the hands are sent, at the palms' spacing.
+            z = float(np.mean([h[2] for h in directive.hands.values()]))
+            box = BoxObservation("b1", np.array([pose[0] + 0.4, 0.0, 0.75 + z]), 0.0, box.size)
+            held = {s: np.array([0.4, h[1], z]) for s, h in held.items()}
+        t += 0.02
+        obs = _obs(t, tuple(pose), boxes={"b1": box}, obstacles=[stack], hands=held)
+    return pickup, log
+
+
+def test_a_box_lifted_off_a_tall_stack_is_backed_away_with_before_it_comes_down():
+    # 4-box Hanoi seed 0: brought down to the carry height at the stack, b1 met b2's top.
+    pickup, log = _stack_top_pickup(1.09)
+    assert pickup.status.status is SkillStatus.SUCCESS, pickup.status.reason
+    phases = [phase for phase, _, _ in log]
+    assert "back out" in phases and "let down" in phases
+    backing = [(x, d) for phase, x, d in log if phase == "back out"]
+    start_x = backing[0][0]
+    lifted = min(h[2] for h in backing[0][1].hands.values())
+    carry = PickupConfig().back_out_drop + GripConfig().carry_height
+    assert lifted > carry  # held high while walking back
+    assert all(min(h[2] for h in d.hands.values()) >= lifted - 0.02 for _, d in backing)
+    assert all(d.velocity[0] < 0 for _, d in backing if not d.stand)
+    let_down_x = next(x for phase, x, _ in log if phase == "let down")
+    assert start_x - let_down_x >= PickupConfig().back_out - 0.03
+    final = log[-1][2]
+    assert max(h[2] for h in final.hands.values()) == pytest.approx(GripConfig().carry_height)
+
+
+def test_a_three_box_stack_top_is_lifted_without_backing_away():
+    pickup, log = _stack_top_pickup(0.80)
+    assert pickup.status.status is SkillStatus.SUCCESS, pickup.status.reason
+    assert not {"back out", "let down"} & {phase for phase, _, _ in log}
+    assert all(x == 0.0 for _, x, _ in log)
+
+
+def _carry_to_stack(tops: list[float]) -> GoToWithBox:
+    """A GoToWithBox started holding a 0.28 m box at the carry height, its target the
+    standoff of a stack whose boxes' tops are ``tops`` (m)."""
+    grip = GripConfig()
+    box_z = 0.75 + grip.carry_height  # held at its centre
+    held = {
+        "b1": BoxObservation("b1", np.array([0.4, 0.0, box_z]), 0.0, np.full(3, 0.28)),
+    }
+    bottom = 0.0
+    for i, top in enumerate(tops):
+        centre = np.array([2.4, 0.0, (bottom + top) / 2])
+        held[f"s{i}"] = BoxObservation(f"s{i}", centre, 0.0, np.full(3, top - bottom))
+        bottom = top
+    hands = {
+        "left": np.array([0.4, 0.18, grip.carry_height]),
+        "right": np.array([0.4, -0.18, grip.carry_height]),
+    }
+    carry = GoToWithBox()
+    obs = _obs(boxes=held, hands=hands)
+    carry.start(obs, GoToWithBoxParams((2.0, 0.0, 0.0), "b1", 0.28, 0.28))
+    return carry
+
+
+def test_a_box_carried_to_a_stack_taller_than_it_clears_is_raised_over_it():
+    # 4-box Hanoi's last move: b1 onto three boxes whose top is ~0.95 m up; carried at
+    # the carry height its bottom is ~0.81 m up.
+    carry = _carry_to_stack([0.34, 0.66, 0.96])
+    grip = GripConfig()
+    bottom = G1_BODY.nominal_height + grip.carry_height - 0.14  # standing, held at its centre
+    assert carry.lift == pytest.approx(0.96 + grip.tall_stack_margin - bottom, abs=1e-6)
+    start = carry.arms(_obs(0.0))["hands"]["left"][2]
+    raised = carry.arms(_obs(5.0))["hands"]["left"][2]
+    assert start == pytest.approx(GripConfig().carry_height)
+    assert raised == pytest.approx(GripConfig().carry_height + carry.lift)
+    # Three-box Hanoi's stacks of two: the box clears them at the carry height.
+    assert _carry_to_stack([0.34, 0.66]).lift == 0.0
