@@ -84,8 +84,8 @@ class GripConfig:
     """m a carried box's bottom is kept above the top of a stack it is walked up to."""
     min_lift: float = 0.05
     """m below which such a lift is not made: in Hanoi with three boxes every carry to a
-    two-box stack arrived with the box's bottom 3.8 cm or more above its top (79 Places
-    onto a stack, seeds 1020-1034) at the carry height."""
+    stack arrived with the box's bottom 3.5 cm or more above its top at the carry height
+    (89 Places onto a stack: seeds 1020-1029 nominal and DR, 1030-1039 nominal)."""
 
 
 def squeeze_hands(width: float, forward: float, height: float, inset: float) -> dict:

@@ -140,6 +140,33 @@ def test_a_plan_does_not_depend_on_the_callers_hash_seed(tmp_path):
     assert len(plans) == 1
 
 
+# A replan of Hanoi DR seed 1030 after b3 was dropped: b1 can go to l1 or to b3's old
+# spot for the same number of actions, and which one the optimal search took varied
+# from one fresh planning process to the next (2 of 5 against 3 of 5).
+REPLAN_WITH_TIES = """(define (problem replan-with-ties) (:domain box-rearrangement)
+  (:objects b1 b2 b3 - box l1 l2 l3 spot-b3 origin - location)
+  (:init (robot-at origin) (hand-empty) (empty l1) (on-floor b2 l2) (on b1 b2)
+    (box-at b2 l2) (box-at b1 l2) (clear b1) (empty l3) (on-floor b3 spot-b3)
+    (box-at b3 spot-b3) (clear b3) (smaller b1 b2) (smaller b1 b3) (smaller b2 b3))
+  (:goal (and (on-floor b3 l3) (on b2 b3) (on b1 b2))))
+"""
+
+
+def test_an_optimal_plan_is_the_same_in_every_fresh_planning_process(tmp_path):
+    problem = tmp_path / "ties.pddl"
+    problem.write_text(REPLAN_WITH_TIES)
+    code = (
+        "import sys; from hanoi_tamp.planning import load_problem, plan; "
+        "print(plan(load_problem(sys.argv[1], sys.argv[2]), optimal=True).plan.actions)"
+    )
+    args = [sys.executable, "-c", code, str(DOMAINS / "box_rearrangement.pddl"), str(problem)]
+    plans = set()
+    for _ in range(6):
+        done = subprocess.run(args, capture_output=True, text=True, check=True)
+        plans.add(done.stdout)
+    assert len(plans) == 1
+
+
 def test_a_planning_process_that_is_not_ready_in_time_says_so(monkeypatch):
     from hanoi_tamp.planning import engine_process
 

@@ -171,6 +171,26 @@ def _solve(message: dict[str, Any]) -> dict[str, Any]:
     return {"status": "ok", "actions": [[a.name, list(a.args)] for a in actions]}
 
 
+def _compare_pyperplan_predicates_by_value() -> None:
+    """Give pyperplan's ``Predicate`` a hash and equality by name and signature.
+
+    Pyperplan keeps an action's effects in sets of ``Predicate`` objects, which hash by
+    identity, so their order follows where the objects happen to lie in memory and not
+    the hash seed: with ``PYTHONHASHSEED=0`` the same replan (a dropped box's spot and an
+    empty tower equally good for b1) got b1 set down on ``l1`` in 2 of 5 fresh processes
+    and on ``spot-b3`` in 3, and a Hanoi DR episode (seed 1030) went differently from
+    there in two runs of the same code.  Compared by value, the order is the seed's."""
+    from pyperplan.pddl import pddl
+
+    def key(predicate) -> tuple:
+        return (predicate.name, repr(predicate.signature))
+
+    pddl.Predicate.__hash__ = lambda self: hash(key(self))
+    pddl.Predicate.__eq__ = lambda self, other: (
+        isinstance(other, pddl.Predicate) and key(self) == key(other)
+    )
+
+
 def _serve() -> None:
     # Replies go to the real stdout only; anything an engine prints goes to stderr.
     replies = os.fdopen(os.dup(sys.stdout.fileno()), "w", buffering=1)
@@ -181,6 +201,7 @@ def _serve() -> None:
     import hanoi_tamp.planning.problem  # noqa: F401
 
     with contextlib.suppress(ImportError):
+        _compare_pyperplan_predicates_by_value()
         import up_pyperplan  # noqa: F401
     replies.write(json.dumps({"status": "ready"}) + "\n")
     for line in sys.stdin:
