@@ -124,20 +124,26 @@ REPLAN_AFTER_A_DROP = """(define (problem replan-after-a-drop) (:domain box-rear
 """
 
 
-def test_a_plan_does_not_depend_on_the_callers_hash_seed(tmp_path):
-    problem = tmp_path / "replan.pddl"
-    problem.write_text(REPLAN_AFTER_A_DROP)
+def _plans_in_fresh_processes(tmp_path, text: str, seeds, optimal: bool = False) -> set:
+    """The plans for problem ``text``, each planned by a new Python process started under
+    ``PYTHONHASHSEED`` = each of ``seeds``."""
+    problem = tmp_path / "problem.pddl"
+    problem.write_text(text)
     code = (
         "import sys; from hanoi_tamp.planning import load_problem, plan; "
-        "print(plan(load_problem(sys.argv[1], sys.argv[2])).plan.actions)"
+        f"print(plan(load_problem(sys.argv[1], sys.argv[2]), optimal={optimal}).plan.actions)"
     )
+    args = [sys.executable, "-c", code, str(DOMAINS / "box_rearrangement.pddl"), str(problem)]
     plans = set()
-    for seed in ("1", "2", "3"):
+    for seed in seeds:
         env = {**os.environ, "PYTHONHASHSEED": seed}
-        args = [sys.executable, "-c", code, str(DOMAINS / "box_rearrangement.pddl"), str(problem)]
         done = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
         plans.add(done.stdout)
-    assert len(plans) == 1
+    return plans
+
+
+def test_a_plan_does_not_depend_on_the_callers_hash_seed(tmp_path):
+    assert len(_plans_in_fresh_processes(tmp_path, REPLAN_AFTER_A_DROP, ("1", "2", "3"))) == 1
 
 
 # A replan of Hanoi DR seed 1030 after b3 was dropped: b1 can go to l1 or to b3's old
@@ -153,17 +159,8 @@ REPLAN_WITH_TIES = """(define (problem replan-with-ties) (:domain box-rearrangem
 
 
 def test_an_optimal_plan_is_the_same_in_every_fresh_planning_process(tmp_path):
-    problem = tmp_path / "ties.pddl"
-    problem.write_text(REPLAN_WITH_TIES)
-    code = (
-        "import sys; from hanoi_tamp.planning import load_problem, plan; "
-        "print(plan(load_problem(sys.argv[1], sys.argv[2]), optimal=True).plan.actions)"
-    )
-    args = [sys.executable, "-c", code, str(DOMAINS / "box_rearrangement.pddl"), str(problem)]
-    plans = set()
-    for _ in range(6):
-        done = subprocess.run(args, capture_output=True, text=True, check=True)
-        plans.add(done.stdout)
+    # The same hash seed each time: the order left to chance was the objects' addresses.
+    plans = _plans_in_fresh_processes(tmp_path, REPLAN_WITH_TIES, ["0"] * 6, optimal=True)
     assert len(plans) == 1
 
 
