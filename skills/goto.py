@@ -37,6 +37,7 @@ from skills.grip import (
     hold_hands,
     palms_for,
 )
+from skills.reach import HandServo
 from skills.routing import escape, plan_route, route_clearance
 from wbc.directive import Directive
 
@@ -503,12 +504,14 @@ class GoToWithBox(GoTo):
         self.palm_pitch = self.grip.palm_pitch
         self.lift = 0.0  # m the box is carried above the carry height (over a tall stack)
         self._lift_from = 0.0  # m it was held above it at the start
+        self.servo = HandServo()  # the hands' height, while the box is lifted
 
     def _start(self, obs: Observation, params: GoToWithBoxParams) -> None:
         self.box_width, self.box_depth = params.box_width, params.box_depth
         self.loss = LossDetector(self.grip)
         self.palm_pitch = held_palm_pitch(obs, self.grip)
         self._lift_from = held_lift(obs, self.grip, self.palm_pitch)
+        self.servo = HandServo()
         self.lift = max(self._lift_from, self._lift_over_target(obs, params))
         # The box sweeps a disc reaching its far face ahead of the pelvis.
         hand_x = carry_forward(self.grip, self.palm_pitch)
@@ -548,6 +551,11 @@ class GoToWithBox(GoTo):
         share = min(1.0, self.elapsed(obs) / LIFT_TIME)
         lift = self._lift_from + share * (self.lift - self._lift_from)
         hands = hold_hands(self.box_width, self.grip, self.palm_pitch, lift)
+        if self.lift > 0.0:
+            # Held up high, the hands sag below their targets: 4-box Hanoi seed 2's b1 came
+            # up 0.18 m of the 0.25 asked and met the stack's top box on arrival (the G1
+            # fell backwards).  Height-servoed as in Pickup and Place.
+            hands = self.servo.command(obs, hands)
         return {"hands": hands, "palms": palms_for(hands, self.grip, self.palm_pitch)}
 
     def check_hold(self, obs: Observation) -> str | None:
