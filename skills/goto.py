@@ -552,9 +552,9 @@ class GoToWithBox(GoTo):
         lift = self._lift_from + share * (self.lift - self._lift_from)
         hands = hold_hands(self.box_width, self.grip, self.palm_pitch, lift)
         if self.lift > 0.0:
-            # Held up high, the hands sag below their targets: 4-box Hanoi seed 2's b1 came
-            # up 0.18 m of the 0.25 asked and met the stack's top box on arrival (the G1
-            # fell backwards).  Height-servoed as in Pickup and Place.
+            # 4-box Hanoi seed 2's b1 came up 0.18 m of the 0.25 asked and met the stack's
+            # top box on arrival (the G1 fell backwards); hands short of their height are
+            # servoed up, as in Pickup and Place.
             hands = self.servo.command(obs, hands)
         return {"hands": hands, "palms": palms_for(hands, self.grip, self.palm_pitch)}
 
