@@ -80,12 +80,17 @@ class GripConfig:
     lift_slack: float = 0.05
     """m the measured hands may be above their carry height and still count as carrying
     there (a skill taking over a box held higher keeps it up)."""
-    tall_stack_margin: float = 0.05
-    """m a carried box's bottom is kept above the top of a stack it is walked up to."""
-    min_lift: float = 0.05
-    """m below which such a lift is not made: in Hanoi with three boxes every carry to a
-    stack arrived with the box's bottom 3.5 cm or more above its top at the carry height
-    (89 Places onto a stack: seeds 1020-1029 nominal and DR, 1030-1039 nominal)."""
+    tall_stack_margin: float = 0.10
+    """m a carried box's bottom is kept above the top of a stack it is walked up to (4-box
+    Hanoi seed 2's last move: at 0.05 the box arrived 3 cm clear, a few cm more tilted or
+    sagging than planned, nudged the stack's top box through the final fine steps, and
+    the G1 fell; at 0.10 the episode completed)."""
+    min_lift: float = 0.08
+    """m below which such a lift is not made, so that only a box that would pass less than
+    ``tall_stack_margin - min_lift`` (2 cm) above the stack is raised: in Hanoi with three
+    boxes every carry to a stack arrived with the box's bottom 3.5 cm or more above its
+    top at the carry height (89 Places onto a stack: seeds 1020-1029 nominal and DR,
+    1030-1039 nominal)."""
 
 
 def squeeze_hands(width: float, forward: float, height: float, inset: float) -> dict:
