@@ -35,6 +35,7 @@ from skills.grip import (
     held_lift,
     held_palm_pitch,
     hold_hands,
+    measured_hand_z,
     palms_for,
 )
 from skills.reach import HandServo
@@ -526,8 +527,7 @@ class GoToWithBox(GoTo):
         hands now; the stack is every other perceived box under where the held box will
         be at the target."""
         box = obs.boxes.get(params.box)
-        hands = obs.diagnostics.hands
-        if box is None or set(hands) != {"left", "right"}:
+        if box is None or set(obs.diagnostics.hands) != {"left", "right"}:
             return 0.0
         x, y, yaw = params.target
         ahead = carry_forward(self.grip, self.palm_pitch)
@@ -540,8 +540,7 @@ class GoToWithBox(GoTo):
         ]
         if not tops:
             return 0.0
-        hands_z = float(np.mean([hand[2] for hand in hands.values()]))
-        below_hands = obs.base_height + hands_z - float(box.pos[2] - box.size[2] / 2)
+        below_hands = obs.base_height + measured_hand_z(obs) - float(box.pos[2] - box.size[2] / 2)
         bottom = self.body.nominal_height + carry_height(self.grip, self.palm_pitch) - below_hands
         lift = max(tops) + self.grip.tall_stack_margin - bottom
         return lift if lift >= self.grip.min_lift else 0.0

@@ -163,14 +163,17 @@ def hold_hands(
     return squeeze_hands(width, carry_forward(grip, pitch), height, grip.squeeze)
 
 
+def measured_hand_z(obs: Observation) -> float:
+    """Mean measured height of the hands above the pelvis (m)."""
+    return float(np.mean([hand[2] for hand in obs.diagnostics.hands.values()]))
+
+
 def held_lift(obs: Observation, grip: GripConfig, pitch: float | None = None) -> float:
     """How far (m) above their carry height the hands hold a box now: more than the sag
     of a heavy box's hands below it (a box carried over a tall stack stays up there)."""
-    hands = obs.diagnostics.hands
-    if set(hands) != {"left", "right"}:
+    if set(obs.diagnostics.hands) != {"left", "right"}:
         return 0.0
-    measured = float(np.mean([hand[2] for hand in hands.values()]))
-    return max(0.0, measured - carry_height(grip, pitch) - grip.lift_slack)
+    return max(0.0, measured_hand_z(obs) - carry_height(grip, pitch) - grip.lift_slack)
 
 
 def hand_separation(obs: Observation) -> float:

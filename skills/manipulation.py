@@ -10,12 +10,14 @@ re-enters its planning phase.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from skills.base import Observation, Skill
 from skills.body import BodyGeometry
 from skills.goto import GoTo, GoToConfig
 from skills.grip import GripConfig, LossDetector, palms_for
 from skills.reach import HandServo, Posture
+from skills.routing import free_travel
 from wbc.directive import Directive
 
 
@@ -46,6 +48,8 @@ class ManipulationSkill(Skill):
         self.loss = LossDetector(self.grip)
         self.servo = HandServo()
         self.palm_pitch = self.grip.palm_pitch  # the pitch this skill holds the palms at
+        self._back_from: tuple[float, float] = (0.0, 0.0)  # where the walk back began
+        self._back_length = 0.0  # m; the walk back, shortened by a stack behind
 
     def _enter(self, phase: str, obs: Observation) -> None:
         self.phase, self.since = phase, obs.time
@@ -64,6 +68,21 @@ class ManipulationSkill(Skill):
 
     def _in_phase(self, obs: Observation) -> float:
         return obs.time - self.since
+
+    def _start_walk_back(self, obs: Observation, length: float, keep: float) -> None:
+        """Begin walking straight back ``length`` m, shortened to keep the heels ``keep`` m
+        off any stack behind (read by :meth:`_walked_back`)."""
+        x, y, yaw = obs.base_pose
+        self._back_from = (x, y)
+        self._back_length = free_travel(
+            (x, y), yaw + math.pi, obs.obstacles, self.body.heel_reach + keep, length
+        )
+
+    def _walked_back(self, obs: Observation, length: float, speed: float) -> bool:
+        """The walk back has gone its way, or run three times as long as ``length`` m at
+        ``speed`` m/s takes (the phase's clock)."""
+        moved = math.dist(obs.base_pose[:2], self._back_from)
+        return moved >= self._back_length or self._in_phase(obs) > 3 * length / speed
 
     def _run_phase(self, obs: Observation) -> Directive:
         if self.elapsed(obs) > self.config.timeout:

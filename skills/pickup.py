@@ -34,7 +34,6 @@ from skills.reach import (
     hand_targets,
     posture_for,
 )
-from skills.routing import free_travel
 from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive
 
@@ -153,8 +152,6 @@ class Pickup(ManipulationSkill):
         self.servo = HandServo()
         self._blocked_since: float | None = None
         self._lifted_hands: dict | None = None  # hand targets at the end of the lift
-        self._back_from: tuple[float, float] | None = None
-        self._back_length = 0.0  # m; the walk back, shortened by a stack behind
 
     def _start(self, obs: Observation, params: PickupParams) -> None:
         self.box = params.box
@@ -356,7 +353,8 @@ class Pickup(ManipulationSkill):
                 self.fail(f"box did not come up with the hands (rose {risen * 100:.1f} cm)")
                 return self.hold_directive(obs)
             if self._above_carry():
-                self._start_back_out(obs)
+                self._start_walk_back(obs, cfg.back_out, cfg.back_out_keep)
+                self._enter("back out", obs)
                 return self._phase_back_out(obs)
             self.succeed(obs)
             return self.hold_directive(obs)
@@ -403,14 +401,6 @@ class Pickup(ManipulationSkill):
         drop = min(self._lifted_hands[s][2] - carry[s][2] for s in carry)
         return drop > self.config.back_out_drop
 
-    def _start_back_out(self, obs: Observation) -> None:
-        cfg = self.config
-        x, y, yaw = obs.base_pose
-        self._back_from = (x, y)
-        keep = self.body.heel_reach + cfg.back_out_keep
-        self._back_length = free_travel((x, y), yaw + math.pi, obs.obstacles, keep, cfg.back_out)
-        self._enter("back out", obs)
-
     def _lifted(self, obs: Observation, hands: dict, **components) -> Directive:
         """The held box at ``hands`` (height-servoed), the palms as in the lift."""
         hands = self.servo.command(obs, hands)
@@ -423,9 +413,7 @@ class Pickup(ManipulationSkill):
         if self.loss.lost(obs, self.grasp.width):
             self.fail("box slipped out of the hands while backing away from the stack")
             return self.hold_directive(obs)
-        moved = math.dist(obs.base_pose[:2], self._back_from)
-        timeout = 3 * cfg.back_out / cfg.back_out_speed
-        if moved >= self._back_length or self._in_phase(obs) > timeout:
+        if self._walked_back(obs, cfg.back_out, cfg.back_out_speed):
             self._enter("let down", obs)
             return self._lifted(obs, self._lifted_hands, stand=True)
         return self._lifted(

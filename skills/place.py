@@ -24,12 +24,12 @@ from skills.grip import (
     carry_directive,
     held_lift,
     held_palm_pitch,
+    measured_hand_z,
     open_margin,
     squeeze_hands,
 )
 from skills.manipulation import ManipulationSkill
 from skills.reach import Posture, ReachError, posture_for
-from skills.routing import free_travel
 from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive, DirectiveLimits
 
@@ -166,8 +166,6 @@ class Place(ManipulationSkill):
         self.params: PlaceParams | None = None
         self.size = np.full(3, 0.3)
         self.support = 0.0
-        self.step_back_from: tuple[float, float] | None = None
-        self.step_back_length = 0.0  # m; the step back, shortened by a stack behind
         self.placed_error: tuple[float, float] | None = None  # (position m, yaw rad)
         self._sent: dict | None = None  # the hand targets sent on the last descend tick
         self.hands_ahead = 0.0  # m the hand points are ahead of the held box's centre
@@ -526,14 +524,9 @@ class Place(ManipulationSkill):
         settled = self.settledness.held(obs) >= FINISH_SETTLED
         risen = self._in_phase(obs) > cfg.rise_time
         if risen and (settled or self._in_phase(obs) > cfg.rise_time + cfg.rise_settle_max):
-            self.step_back_from = obs.base_pose[:2]
             # No further than keeps the heels off a stack behind (traced, Hanoi seed 1010:
             # the next tower's box, 0.9 m behind the one set on, was under the heels).
-            x, y, yaw = obs.base_pose
-            keep = self.body.heel_reach + cfg.step_back_keep
-            self.step_back_length = free_travel(
-                (x, y), yaw + math.pi, obs.obstacles, keep, cfg.step_back
-            )
+            self._start_walk_back(obs, cfg.step_back, cfg.step_back_keep)
             self._enter("step back", obs)
             return Directive(stand=True)
         return Directive(
@@ -552,9 +545,7 @@ class Place(ManipulationSkill):
 
     def _phase_step_back(self, obs: Observation) -> Directive:
         cfg = self.config
-        moved = math.dist(obs.base_pose[:2], self.step_back_from)
-        timeout = 3 * cfg.step_back / cfg.step_back_speed
-        if moved >= self.step_back_length or self._in_phase(obs) > timeout:
+        if self._walked_back(obs, cfg.step_back, cfg.step_back_speed):
             self._enter("verify", obs)
             return Directive(stand=True)
         # The hands stay forwards: let down, the arms' weight moved back and the pelvis
@@ -586,11 +577,6 @@ class Place(ManipulationSkill):
         else:
             self.succeed(obs)
         return Directive(stand=True)
-
-
-def measured_hand_z(obs: Observation) -> float:
-    """Mean measured height of the hands above the pelvis (m)."""
-    return float(np.mean([hand[2] for hand in obs.diagnostics.hands.values()]))
 
 
 def full_hinge(

@@ -814,7 +814,7 @@ def test_place_steps_back_with_the_empty_hands_held_forwards():
     place = Place()
     obs = _obs()
     place.start(obs, PlaceParams("b1", (0.4, 0.0, 0.0)))
-    place.step_back_from, place.step_back_length = (0.0, 0.0), 0.3
+    place._back_from, place._back_length = (0.0, 0.0), 0.3
     place._enter("step back", obs)
     directive = place.step(obs)
     assert directive.velocity[0] < 0 and not directive.stand
