@@ -57,7 +57,7 @@ class Settings:
     base_seed: int = BASE_SEED
     max_sim_time: float = 1800.0
     max_replans: int = 8
-    contact_solver: str = DEFAULT_CONTACT_SOLVER  # results before this field ran "noslip"
+    contact_solver: str = DEFAULT_CONTACT_SOLVER  # see trials.RAN_BEFORE_THE_FIELD
 
 
 @dataclass(frozen=True)
@@ -471,7 +471,7 @@ def resummarize(out_dir: Path, console: Console | None = None) -> dict:
     except FileNotFoundError as error:
         raise BadInputError(f"no benchmark run in {out_dir}: {error.filename} is missing") from None
     wanted = {k: v for k, v in previous["settings"].items() if k != "episodes"}
-    settings = Settings(**wanted)
+    settings = Settings(**trials.recorded_settings(Settings, wanted))
     records = [r for r in map(json.loads, lines) if trials.same_settings(r, settings)]
     summary = summarize(records, settings)
     result = previous | {"results": summary, "resummarized": trials.git_state()}

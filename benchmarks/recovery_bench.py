@@ -38,6 +38,7 @@ from rich.console import Console
 from rich.table import Table
 
 from benchmarks import trials
+from hanoi_tamp.world.contact_solver import CONTACT_SOLVERS, DEFAULT_CONTACT_SOLVER
 
 SCENARIOS = ("knock", "dropout", "push-5", "push-10")
 # Seeds whose plain nominal episode completed at b087536 and 9bb38ef.
@@ -49,6 +50,7 @@ PUSH_WATCH = 10.0  # s after the push in which a fall counts against it
 class Settings:
     max_sim_time: float = 1800.0
     max_replans: int = 8
+    contact_solver: str = DEFAULT_CONTACT_SOLVER  # see trials.RAN_BEFORE_THE_FIELD
 
 
 @dataclass(frozen=True)
@@ -93,7 +95,13 @@ def play(trial: Trial, settings: Settings) -> dict:
     disturbance = make_disturbance(trial.scenario)
     records: list = []
     result = run_episode(
-        instance, goal, config, trace=trace, listeners=[records.append], disturbances=[disturbance]
+        instance,
+        goal,
+        config,
+        trace=trace,
+        listeners=[records.append],
+        disturbances=[disturbance],
+        contact_solver=settings.contact_solver,
     )
     check, why = CHECKS[trial.scenario](disturbance, records, result)
     return {
@@ -223,13 +231,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
     parser.add_argument("--dr", choices=tuple(trials.DR_SETTINGS), default="off")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--contact-solver", choices=sorted(CONTACT_SOLVERS), default=DEFAULT_CONTACT_SOLVER
+    )
     trials.add_output_arguments(parser, "recovery_bench")
     args = parser.parse_args(argv)
     if args.workers < 1 or any(s < 0 for s in args.seeds):
         parser.error("--workers must be at least 1 and seeds non-negative")
     out = args.out or trials.RESULTS / "recovery_bench.json"
     out_dir = args.out_dir or trials.RESULTS / "recovery_bench"
-    settings = Settings()
+    settings = Settings(contact_solver=args.contact_solver)
     todo = [
         Trial(scenario, seed, dr, str(out_dir / "traces"))
         for scenario in args.scenarios

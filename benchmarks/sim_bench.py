@@ -25,6 +25,7 @@ import mujoco
 
 from hanoi_tamp import __version__
 from hanoi_tamp.backends.mujoco_backend import MujocoBackend
+from hanoi_tamp.world.contact_solver import DEFAULT_CONTACT_SOLVER
 from hanoi_tamp.world.instance import sample_instance
 from wbc.signals import JointTargets
 
@@ -88,7 +89,7 @@ def main(argv: list[str] | None = None) -> None:
         "mujoco": mujoco.__version__,
         "python": platform.python_version(),
         "machine": platform.machine(),
-        "settings": vars(args) | {"out": str(args.out)},
+        "settings": vars(args) | {"out": str(args.out), "contact_solver": DEFAULT_CONTACT_SOLVER},
         "rows": rows,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -163,7 +163,7 @@ class Settings:
 
     robot: str = "g1"
     bench_version: int = BENCH_VERSION
-    contact_solver: str = DEFAULT_CONTACT_SOLVER  # results before this field ran "noslip"
+    contact_solver: str = DEFAULT_CONTACT_SOLVER  # see trials.RAN_BEFORE_THE_FIELD
 
 
 @dataclass(frozen=True)

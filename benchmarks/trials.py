@@ -141,17 +141,31 @@ def load_finished(path: Path, settings) -> dict[str, dict]:
     return finished
 
 
+# Settings whose default changed after records without them were written, and what those
+# records ran with: the contact solver became a setting under noslip, its default since
+# became hard-friction (the solver every result since the eighth session was measured with)
+RAN_BEFORE_THE_FIELD = {"contact_solver": "noslip"}
+
+
+def recorded_settings(settings_class, given: dict) -> dict:
+    """``given`` (a record's settings) completed with what it ran under for each field of
+    ``settings_class`` it lacks: the field's default, or what ran before the field."""
+    defaults = {f.name: f.default for f in fields(settings_class) if f.default is not MISSING}
+    before = {k: v for k, v in RAN_BEFORE_THE_FIELD.items() if k in defaults}
+    return {**defaults, **before, **given}
+
+
 def same_settings(record: dict, settings) -> bool:
     """Whether ``record`` ran under ``settings`` (a settings dataclass).
 
-    A setting added to the dataclass after the record was written reads as its default:
-    fields are only ever added with the default that reproduces what ran before.
+    A setting added to the dataclass after the record was written reads as its default
+    (fields are only added with the default that reproduces what ran before) unless that
+    default has changed since (:data:`RAN_BEFORE_THE_FIELD`).
     """
     given = record.get("settings")
     if not isinstance(given, dict):
         return False
-    defaults = {f.name: f.default for f in fields(settings) if f.default is not MISSING}
-    return {**defaults, **given} == asdict(settings)
+    return recorded_settings(type(settings), given) == asdict(settings)
 
 
 class TrialLog:

@@ -84,6 +84,7 @@ from rich.table import Table
 from benchmarks import trials
 from benchmarks.trials import rate
 from hanoi_tamp.errors import HanoiTampError
+from hanoi_tamp.world.contact_solver import DEFAULT_CONTACT_SOLVER
 from wbc.program import (
     SQUAT_HEIGHT,
     DirectiveProgram,
@@ -1178,6 +1179,8 @@ def main(argv: list[str] | None = None) -> int:
             "scenarios": options.scenarios,
             "cases": args.cases,
             "workers": args.workers,
+            # the scene's (results written before 2026-12-24 ran noslip)
+            "contact_solver": DEFAULT_CONTACT_SOLVER,
         },
         "timing": asdict(settings.timing),
         "velocity_commands": VELOCITY_COMMANDS,

@@ -39,7 +39,7 @@ from skills.grip import (
     palms_for,
 )
 from skills.reach import HandServo
-from skills.routing import escape, plan_route, route_clearance
+from skills.routing import escape, first_blocking, plan_route, route_clearance
 from wbc.directive import Directive
 
 Pose = tuple[float, float, float]
@@ -87,6 +87,11 @@ class GoToConfig:
     timeout_base: float = 25.0
     anchor_gain: float = 0.2  # share of an anchor detection's correction taken per update
     anchor_max_age: float = 0.15  # s; older detections of the anchor are not followed
+    # m a perceived stack or box must have moved (or grown) since the route was planned for
+    # the walk to check whether it is now in the way, and route round it if so (a box
+    # knocked off a tower lay on the floor across the next walk, which went on straight
+    # and the G1 fell over it: recovery bench, knock, seeds 1016 and 1017)
+    reroute_shift: float = 0.15
 
 
 @dataclass(frozen=True)
@@ -180,6 +185,9 @@ class GoTo(Skill):
         self._escape = (math.pi, 0.0)  # back off: (angle to the heading, distance)
         self._escape_from = (0.0, 0.0)
         self._lead_point: tuple[float, float] | None = None  # the current route's lead-in
+        # the obstacles the current route was planned round: name -> (x, y, radius)
+        self._routed_round: dict[str, tuple[float, float, float]] = {}
+        self.reroutes = 0  # routes planned again for an obstacle seen in the way
 
     # --- what GoTo-with-box changes ---------------------------------------
     def arms(self, obs: Observation) -> dict:
@@ -245,6 +253,30 @@ class GoTo(Skill):
             self.elapsed(obs) + self.config.timeout_base + self.config.timeout_per_m * length
         )
         self.route_clearance = route_clearance(here, waypoints, obs.obstacles)
+        self._routed_round = {o.name: (o.x, o.y, o.radius) for o in obs.obstacles}
+
+    def _new_in_the_way(self, obs: Observation) -> Obstacle | None:
+        """An obstacle the route was not planned round (new, moved or grown since) that
+        now stands in the way of what is left of it."""
+        shift = self.config.reroute_shift
+
+        def unplanned(o: Obstacle) -> bool:
+            known = self._routed_round.get(o.name)
+            return (
+                known is None
+                or math.dist((o.x, o.y), known[:2]) > shift
+                or o.radius > known[2] + shift
+            )
+
+        new = [o for o in obs.obstacles if unplanned(o)]
+        if not new:
+            return None
+        points = [tuple(obs.base_pose[:2]), *self.leg.waypoints]
+        for a, b in zip(points, points[1:], strict=False):
+            blocker = first_blocking(a, b, new, self.inflation)
+            if blocker is not None:
+                return blocker
+        return None
 
     @property
     def phase_label(self) -> str:
@@ -384,6 +416,9 @@ class GoTo(Skill):
             speed = cfg.back_speed
             return self._walk(obs, (speed * math.cos(angle), speed * math.sin(angle), 0.0))
         if leg.phase == "waypoint":
+            if self._new_in_the_way(obs) is not None:
+                self.reroutes += 1
+                self._plan_walk(obs)
             gx, gy = leg.waypoints[0]
             distance = math.hypot(gx - x, gy - y)
             last = len(leg.waypoints) == 1

@@ -180,16 +180,21 @@ def test_cli_runs_compares_and_refuses_bad_input(tmp_path):
     assert missing.exit_code == 2 and "no benchmark results" in one_error_line(missing)
 
 
-def test_records_from_before_a_new_setting_count_as_its_default(tmp_path):
-    first = _run(tmp_path, 2)
+def test_records_from_before_the_contact_solver_setting_count_as_noslip(tmp_path):
+    first = _run(tmp_path, 2, contact_solver="noslip")
     assert first["trials_run"] == 2
     log = tmp_path / "trials.jsonl"
     records = [json.loads(line) for line in log.read_text().splitlines()]
     for record in records:  # as written before the contact solver was a setting
         del record["settings"]["contact_solver"]
     log.write_text("".join(json.dumps(r) + "\n" for r in records))
-    assert _run(tmp_path, 2)["trials_reused"] == 2
+    assert _run(tmp_path, 2, contact_solver="noslip")["trials_reused"] == 2
+    summary = tmp_path / "summary.json"
+    old = json.loads(summary.read_text())
+    del old["settings"]["contact_solver"]
+    summary.write_text(json.dumps(old))
     assert (
         hb.resummarize(tmp_path, console=Console(quiet=True))["results"]["nominal"]["episodes"] == 2
     )
-    assert _run(tmp_path, 1, contact_solver="hard-friction")["trials_reused"] == 0
+    # They ran noslip, not the default of today (hard-friction).
+    assert _run(tmp_path, 1)["trials_reused"] == 0

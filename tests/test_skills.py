@@ -255,6 +255,29 @@ def test_goto_arrives_within_tolerance_and_keeps_clear_of_stacks():
     assert robot.closest >= goto.config.clearance
 
 
+class KnockedBoxRobot(KinematicRobot):
+    """A box comes to lie across the walk after it has begun (knocked off a tower)."""
+
+    def __init__(self, box: Obstacle, at: float):
+        super().__init__()
+        self.box, self.at = box, at
+
+    def tick(self, directive) -> Observation:
+        if self.t >= self.at and self.box not in self.obstacles:
+            self.obstacles.append(self.box)
+            self.closest = math.inf  # measured from when the box is there
+        return super().tick(directive)
+
+
+def test_goto_routes_round_a_box_that_comes_to_lie_in_its_way():
+    robot = KnockedBoxRobot(Obstacle("b1", 1.6, 0.05, 0.22), at=4.0)
+    goto = GoTo()
+    outcome = run(goto, robot, GoToParams((3.0, 0.0, 0.0)))
+    assert outcome.status is SkillStatus.SUCCESS, outcome.reason
+    assert goto.reroutes >= 1
+    assert robot.closest >= goto.config.clearance
+
+
 def test_goto_steps_out_from_between_two_stacks_without_backing_into_the_one_behind():
     front, behind = Obstacle("l2", 0.36, 0.0, 0.24), Obstacle("l1", -0.55, 0.0, 0.24)
     robot = KinematicRobot(obstacles=[front, behind])

@@ -341,11 +341,11 @@ def test_contact_solver_is_chosen_by_name_and_an_unknown_one_is_refused():
     from hanoi_tamp.world.contact_solver import CONTACT_SOLVERS, get_contact_solver
 
     default = MujocoBackend(sample_instance(0))
-    assert default.model.opt.noslip_iterations == 10 and default.model.opt.impratio == 10
-    hard = MujocoBackend(sample_instance(0), contact_solver="hard-friction")
-    assert hard.model.opt.noslip_iterations == 0 and hard.model.opt.impratio == 100
+    assert default.model.opt.noslip_iterations == 0 and default.model.opt.impratio == 100
+    noslip = MujocoBackend(sample_instance(0), contact_solver="noslip")
+    assert noslip.model.opt.noslip_iterations == 10 and noslip.model.opt.impratio == 10
     # Both stand the robot up from the same start: the hold on boxes is all that differs.
-    for backend in (default, hard):
+    for backend in (default, noslip):
         backend.reset()
         run(backend, 0.5)
         assert backend.data.qpos[backend.index.base_qpos + 2] > 0.6

@@ -33,7 +33,9 @@ CONTACT_SOLVERS = {
         ContactSolver("hard-friction", impratio=100.0, noslip_iterations=0),
     )
 }
-DEFAULT_CONTACT_SOLVER = "noslip"
+# The default since the thirteenth session: every Hanoi result since the eighth was measured
+# with it, and episodes run about 1.6x faster than with the noslip pass (docs/world.md)
+DEFAULT_CONTACT_SOLVER = "hard-friction"
 
 
 def get_contact_solver(name: str) -> ContactSolver:
