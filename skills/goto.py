@@ -87,6 +87,11 @@ class GoToConfig:
     timeout_base: float = 25.0
     anchor_gain: float = 0.2  # share of an anchor detection's correction taken per update
     anchor_max_age: float = 0.15  # s; older detections of the anchor are not followed
+    # m; a detection of the anchor that would move the target further than this is not
+    # followed: the box has moved, not the pose estimate (a few cm).  Traced (recovery
+    # bench, knock, seed 1016): the walk to l2 was tied to b1 on top of it, b1 had been
+    # knocked 0.8 m off onto the floor, the target went with it and the G1 walked onto it
+    anchor_max_jump: float = 0.25
     # m a perceived stack or box must have moved (or grown) since the route was planned for
     # the walk to check whether it is now in the way, and route round it if so (a box
     # knocked off a tower lay on the floor across the next walk, which went on straight
@@ -372,12 +377,14 @@ class GoTo(Skill):
         # read 45, 164, -146, -51 degrees in 3 s, and the target swung round the stack
         # with each reading, the robot turning after it and kicking the box again)
         yaw = self._anchor_yaw + wrap_quarter(box.yaw - self._anchor_yaw)
-        self._anchor_yaw = yaw
         wanted = _compose((box.pos[0], box.pos[1], yaw), self._anchor_offset)
         gain = self.config.anchor_gain
         old = np.asarray(self.target)
         delta = np.array(wanted) - old
         delta[2] = wrap_angle(delta[2])
+        if math.hypot(delta[0], delta[1]) > self.config.anchor_max_jump:
+            return
+        self._anchor_yaw = yaw
         new = old + gain * delta
         self.target = (float(new[0]), float(new[1]), wrap_angle(float(new[2])))
         if self.leg.waypoints:

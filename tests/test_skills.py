@@ -926,6 +926,29 @@ def test_goto_follows_its_anchor_box_mod_a_quarter_turn():
     assert abs(wrap_angle(robot.pose[2])) < 0.1
 
 
+class KnockedAnchorRobot(KinematicRobot):
+    """A kinematic robot whose anchor box is seen 0.9 m off to the side from ``at`` s on
+    (knocked off its stack onto the floor)."""
+
+    def __init__(self, box: BoxObservation, at: float):
+        super().__init__()
+        self.box, self.at = box, at
+
+    def observe(self) -> Observation:
+        pos = self.box.pos + (np.array([0.0, 0.9, -0.3]) if self.t >= self.at else 0.0)
+        seen = BoxObservation(self.box.name, pos, self.box.yaw, self.box.size, True, 0.0)
+        return _obs(self.t, tuple(self.pose), boxes={"b1": seen})
+
+
+def test_goto_does_not_follow_its_anchor_box_when_the_box_itself_moved():
+    box = BoxObservation("b1", np.array([2.0, 0.0, 0.47]), 0.0, np.full(3, 0.3))
+    target = (1.6, 0.0, 0.0)
+    robot = KnockedAnchorRobot(box, at=3.0)
+    status = run(GoTo(), robot, GoToParams(target, anchor="b1"))
+    assert status.status is SkillStatus.SUCCESS
+    assert math.dist(robot.pose[:2], target[:2]) < 0.05  # where the stack is, not the box
+
+
 def test_wrap_quarter_is_the_offset_from_the_nearest_quarter_turn():
     assert wrap_quarter(math.radians(100.0)) == pytest.approx(math.radians(10.0))
     assert wrap_quarter(math.radians(-50.0)) == pytest.approx(math.radians(40.0))
