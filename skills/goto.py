@@ -39,7 +39,7 @@ from skills.grip import (
     palms_for,
 )
 from skills.reach import HandServo
-from skills.routing import escape, first_blocking, plan_route, route_clearance
+from skills.routing import escape, plan_route, route_blocking, route_clearance
 from wbc.directive import Directive
 
 Pose = tuple[float, float, float]
@@ -276,12 +276,7 @@ class GoTo(Skill):
         new = [o for o in obs.obstacles if unplanned(o)]
         if not new:
             return None
-        points = [tuple(obs.base_pose[:2]), *self.leg.waypoints]
-        for a, b in zip(points, points[1:], strict=False):
-            blocker = first_blocking(a, b, new, self.inflation)
-            if blocker is not None:
-                return blocker
-        return None
+        return route_blocking(tuple(obs.base_pose[:2]), self.leg.waypoints, new, self.inflation)
 
     @property
     def phase_label(self) -> str:

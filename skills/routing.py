@@ -58,6 +58,18 @@ def first_blocking(
     )
 
 
+def route_blocking(
+    start: Point, waypoints: Sequence[Point], obstacles: Sequence[Obstacle], inflation: float
+) -> Obstacle | None:
+    """The first obstacle, leg by leg, whose inflated disc the route crosses (see
+    :func:`first_blocking`), if any."""
+    points = [start, *waypoints]
+    for a, b in zip(points, points[1:], strict=False):
+        if (blocker := first_blocking(a, b, obstacles, inflation)) is not None:
+            return blocker
+    return None
+
+
 def plan_route(
     start: Point, goal: Point, obstacles: Sequence[Obstacle], inflation: float
 ) -> list[Point]:
