@@ -62,6 +62,17 @@ class PlaceConfig:
     track_time: float = 0.3
     track_range: float = 0.03  # ... and is drawn in at most this far from where it was planned
     withdraw: float = 0.20  # m the open hands draw back, straight and level
+    # The held pair drifts sideways while the body comes down: both hands press at the
+    # controller's force cap whatever the pair's position, so nothing holds it (traced,
+    # Hanoi DR seeds 1045 and 1046 at 4d15f3f: onto a two-box stack, the hands' midpoint
+    # went 10 cm past its target 8 cm to the side; the box came to rest 6-9 cm off b2's
+    # centre and the G1 fell rising).  While the box comes down, both targets move
+    # sideways together (the squeeze is unchanged) by a PI servo on the pair's midpoint:
+    # m of offset per m of error, and per m·s ...
+    centre_kp: float = 0.5
+    centre_ki: float = 1.0
+    centre_limit: float = 0.06  # m of offset at most (the squeeze is 7 cm deep)
+    centre_band: float = 0.01  # m of error left alone
     # m a held box may hang ahead of the hand points in a Place onto a stack and still be
     # set down from where the hands are; the robot stands back by the rest
     max_box_ahead: float = 0.06
@@ -177,6 +188,8 @@ class Place(ManipulationSkill):
         self.held_pitch: float | None = None  # palm pitch the box was held at when Place began
         self.levelled = False  # the box has been levelled (once per Place)
         self.lift = 0.0  # m above the carry height the box was held when Place began
+        self._centre_integral = 0.0  # m; the pair servo's integral (see centre_ki)
+        self.release_at: tuple | None = None  # (hands' centre, yaw, hand height) at release
 
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
@@ -187,6 +200,8 @@ class Place(ManipulationSkill):
         self.held_pitch = self.palm_pitch
         self.lift = held_lift(obs, self.grip, self.palm_pitch)
         self.levelled = False
+        self._centre_integral = 0.0
+        self.release_at = None
         self._enter("plan", obs)
 
     @property
@@ -367,6 +382,23 @@ class Place(ManipulationSkill):
         """Where the hands' centre goes for the box's centre to be at ``centre``."""
         return replace_x(centre, float(centre[0]) + self.hands_ahead)
 
+    def _centre_pair(self, obs: Observation, hands: dict) -> dict:
+        """``hands`` moved sideways together so that the measured pair's midpoint comes to
+        theirs (PI on the error beyond ``centre_band``; the gap between them is kept)."""
+        cfg = self.config
+        measured = obs.diagnostics.hands
+        if set(measured) != {"left", "right"} or set(hands) != {"left", "right"}:
+            return hands
+        error = float(np.mean([hands[s][1] for s in hands]))
+        error -= float(np.mean([measured[s][1] for s in measured]))
+        error -= float(np.clip(error, -cfg.centre_band, cfg.centre_band))
+        limit = cfg.centre_limit
+        self._centre_integral = float(
+            np.clip(self._centre_integral + cfg.centre_ki * error * SKILL_DT, -limit, limit)
+        )
+        offset = float(np.clip(cfg.centre_kp * error + self._centre_integral, -limit, limit))
+        return {side: (x, y + offset, z) for side, (x, y, z) in hands.items()}
+
     def _seen_resting(self, obs: Observation) -> bool:
         """A fresh detection has the held box's bottom down on the support."""
         box = self._fresh_held(obs)
@@ -443,7 +475,7 @@ class Place(ManipulationSkill):
         centre = self._for_hands(centre)
         clear = posture.hand_z + cfg.clearance
         # The pelvis goes down; the box moves over the target with its bottom clear.
-        hands = self._hands(centre, yaw, clear, self.grip.squeeze)
+        hands = self._centre_pair(obs, self._hands(centre, yaw, clear, self.grip.squeeze))
         if self._support_took_load(obs) or self._seen_resting(obs):
             # Already down (it hung lower than measured): let go here; pressing it into the
             # floor, the robot leaned on it and fell forwards when the hands opened.
@@ -459,7 +491,8 @@ class Place(ManipulationSkill):
         centre = self._for_hands(centre)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.descend_time))
         hand_z = posture.hand_z + cfg.clearance * (1 - alpha) - cfg.release_gap
-        sent = self.servo.command(obs, self._hands(centre, yaw, hand_z, self.grip.squeeze))
+        hands = self._centre_pair(obs, self._hands(centre, yaw, hand_z, self.grip.squeeze))
+        sent = self.servo.command(obs, hands)
         # Resting on its support, the box holds the hands up: they lag the height they were
         # sent to (measured against what was sent, servo offset included, the lag shows at
         # once; against the bare target it took the sag out first, while the hands pressed
@@ -480,6 +513,13 @@ class Place(ManipulationSkill):
         ramping on with the hands open, the straight-legged G1 tipped forwards onto the
         stack (traced, Hanoi seed 1003)."""
         self._enter("release", obs)
+        hands = obs.diagnostics.hands
+        if set(hands) == {"left", "right"}:
+            # Open about the box where the hands hold it, not where it was meant to be: one
+            # hand opening about a target 10 cm to the side still pressed, and dragged
+            # the released box 6 cm (Hanoi DR seed 1046 at 4d15f3f).
+            centre = np.array(centre, dtype=float)
+            centre[1] = float(np.mean([hand[1] for hand in hands.values()]))
         self.release_at = (centre, yaw, measured_hand_z(obs))
         diag = obs.diagnostics
         # No lower and no further bent over than the body is now.
@@ -537,11 +577,17 @@ class Place(ManipulationSkill):
         )
 
     def _open_hands_forward(self) -> dict:
-        """The empty hands forwards at chest height, outside the box's faces."""
+        """The empty hands forwards at chest height, outside the released box's faces.
+
+        Centred on the box as it was let go, not on the pelvis: a box left 16 cm to the
+        side had the rising right hand come down on it, push it off the stack and pull
+        the G1 over (Hanoi DR seed 1046 at 4d15f3f)."""
         grip = self.grip
-        return squeeze_hands(
+        hands = squeeze_hands(
             self.width, grip.carry_forward, grip.carry_height, -self.config.rise_hands_open
         )
+        side = 0.0 if self.release_at is None else float(self.release_at[0][1])
+        return {name: (x, y + side, z) for name, (x, y, z) in hands.items()}
 
     def _phase_step_back(self, obs: Observation) -> Directive:
         cfg = self.config

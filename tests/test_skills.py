@@ -784,6 +784,57 @@ def test_place_onto_a_stack_neither_draws_the_hands_in_nor_follows_the_box():
     assert place.hands_ahead == 0.0
 
 
+def _stack_place(target_y: float) -> Place:
+    """A Place onto a raised support, lowering, with the target ``target_y`` to the side."""
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    held = BoxObservation("b1", np.array([0.40, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+    place = Place()
+    params = PlaceParams("b1", (0.40, target_y, 0.0), support_height=0.45)
+    place.start(_obs(boxes={"b1": held}, hands=hands), params)
+    place.step(_obs(boxes={"b1": held}, hands=hands))
+    assert place.phase == "lower"
+    return place
+
+
+def _pair(directive) -> tuple[float, float]:
+    """The hand targets' midpoint sideways and the gap between them."""
+    left, right = directive.hands["left"], directive.hands["right"]
+    return (left[1] + right[1]) / 2, left[1] - right[1]
+
+
+def test_place_moves_the_held_pair_sideways_together_until_it_is_on_target():
+    # The pair has drifted 10 cm past a target 5 cm to the right: both targets move left
+    # together, more the longer it stays off, within centre_limit; the squeeze is kept.
+    config = PlaceConfig()
+    place = _stack_place(-0.05)
+    drifted = {"left": np.array([0.4, -0.01, 0.2]), "right": np.array([0.4, -0.29, 0.2])}
+    mids = []
+    for k in range(1, 40):
+        mid, gap = _pair(place.step(_obs(0.02 * k, hands=drifted)))
+        mids.append(mid)
+        assert gap == pytest.approx(0.28 - 2 * place.grip.squeeze)
+    assert -0.05 < mids[0] < mids[-1] <= -0.05 + config.centre_limit + 1e-9
+    # on target, the pair is left where it is
+    place = _stack_place(-0.05)
+    held = {"left": np.array([0.4, 0.09, 0.2]), "right": np.array([0.4, -0.19, 0.2])}
+    for k in range(1, 40):
+        mid, _ = _pair(place.step(_obs(0.02 * k, hands=held)))
+        assert mid == pytest.approx(-0.05, abs=0.002)  # (within_reach scales it a little)
+
+
+def test_place_opens_the_hands_about_the_box_where_they_hold_it():
+    place = _stack_place(-0.05)
+    held = {"left": np.array([0.4, 0.02, 0.2]), "right": np.array([0.4, -0.26, 0.2])}
+    place._start_release(_obs(5.0, hands=held), np.array([0.40, -0.05, 0.2]), 0.0)
+    directive = place._phase_release(_obs(5.9, hands=held))
+    mid, gap = _pair(directive)
+    assert mid == pytest.approx(-0.12)
+    assert gap > 0.28  # outside both faces
+    # and stands up, and steps back, with the open hands outside that box's faces
+    open_mid, open_gap = _pair(Directive(hands=place._open_hands_forward()))
+    assert open_mid == pytest.approx(-0.12) and open_gap > 0.28
+
+
 def test_place_withdraw_from_drawn_in_hands_ends_where_it_would_from_the_standoff():
     place = Place()
     place.hands_distance = 0.40
