@@ -66,9 +66,9 @@ class PlaceConfig:
     # controller's force cap whatever the pair's position, so nothing holds it (traced,
     # Hanoi DR seeds 1045 and 1046 at 4d15f3f: onto a two-box stack, the hands' midpoint
     # went 10 cm past its target 8 cm to the side; the box came to rest 6-9 cm off b2's
-    # centre and the G1 fell rising).  While the box comes down, both targets move
-    # sideways together (the squeeze is unchanged) by a PI servo on the pair's midpoint:
-    # m of offset per m of error, and per m·s ...
+    # centre and the G1 fell rising).  Onto a raised support, while the box comes down,
+    # both targets move sideways together (the squeeze is unchanged) by a PI servo on the
+    # pair's midpoint: m of offset per m of error, and per m·s ...
     centre_kp: float = 0.5
     centre_ki: float = 1.0
     centre_limit: float = 0.06  # m of offset at most (the squeeze is 7 cm deep)
@@ -384,10 +384,15 @@ class Place(ManipulationSkill):
 
     def _centre_pair(self, obs: Observation, hands: dict) -> dict:
         """``hands`` moved sideways together so that the measured pair's midpoint comes to
-        theirs (PI on the error beyond ``centre_band``; the gap between them is kept)."""
+        theirs (PI on the error beyond ``centre_band``; the gap between them is kept).
+
+        Onto a raised support only.  In the floor hinge the pair did not move sideways:
+        the offset grew to its limit, one hand pushed the box along the floor once it was
+        down, and the G1 tipped over sideways (Hanoi nominal seed 1046 at 68fff72)."""
         cfg = self.config
         measured = obs.diagnostics.hands
-        if set(measured) != {"left", "right"} or set(hands) != {"left", "right"}:
+        pair = set(measured) == {"left", "right"} and set(hands) == {"left", "right"}
+        if not pair or self.posture is None or self.posture.hinged:
             return hands
         error = float(np.mean([hands[s][1] for s in hands]))
         error -= float(np.mean([measured[s][1] for s in measured]))

@@ -822,6 +822,20 @@ def test_place_moves_the_held_pair_sideways_together_until_it_is_on_target():
         assert mid == pytest.approx(-0.05, abs=0.002)  # (within_reach scales it a little)
 
 
+def test_place_on_the_floor_leaves_the_held_pair_where_the_hinge_holds_it():
+    # In the floor hinge the pair does not move sideways; an offset there only pushed the
+    # box along the floor and the robot over (Hanoi nominal seed 1046 at 68fff72).
+    held = BoxObservation("b1", np.array([0.4, 0.0, 0.85]), 0.0, np.full(3, 0.28))
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    place = Place()
+    place.start(_obs(boxes={"b1": held}, hands=hands), PlaceParams("b1", (0.4, -0.05, 0.0)))
+    place.step(_obs(boxes={"b1": held}, hands=hands))
+    assert place.phase == "lower" and place.posture.hinged
+    for k in range(1, 40):
+        mid, _ = _pair(place.step(_obs(0.02 * k, boxes={"b1": held}, hands=hands)))
+        assert mid == pytest.approx(-0.05, abs=0.002)
+
+
 def test_place_opens_the_hands_about_the_box_where_they_hold_it():
     place = _stack_place(-0.05)
     held = {"left": np.array([0.4, 0.02, 0.2]), "right": np.array([0.4, -0.26, 0.2])}
