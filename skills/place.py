@@ -394,15 +394,14 @@ class Place(ManipulationSkill):
         pair = set(measured) == {"left", "right"} and set(hands) == {"left", "right"}
         if not pair or self.posture is None or self.posture.hinged:
             return hands
-        error = float(np.mean([hands[s][1] for s in hands]))
-        error -= float(np.mean([measured[s][1] for s in measured]))
+        error = sideways_midpoint(hands) - sideways_midpoint(measured)
         error -= float(np.clip(error, -cfg.centre_band, cfg.centre_band))
         limit = cfg.centre_limit
         self._centre_integral = float(
             np.clip(self._centre_integral + cfg.centre_ki * error * SKILL_DT, -limit, limit)
         )
         offset = float(np.clip(cfg.centre_kp * error + self._centre_integral, -limit, limit))
-        return {side: (x, y + offset, z) for side, (x, y, z) in hands.items()}
+        return shifted_sideways(hands, offset)
 
     def _seen_resting(self, obs: Observation) -> bool:
         """A fresh detection has the held box's bottom down on the support."""
@@ -524,7 +523,7 @@ class Place(ManipulationSkill):
             # hand opening about a target 10 cm to the side still pressed, and dragged
             # the released box 6 cm (Hanoi DR seed 1046 at 4d15f3f).
             centre = np.array(centre, dtype=float)
-            centre[1] = float(np.mean([hand[1] for hand in hands.values()]))
+            centre[1] = sideways_midpoint(hands)
         self.release_at = (centre, yaw, measured_hand_z(obs))
         diag = obs.diagnostics
         # No lower and no further bent over than the body is now.
@@ -592,7 +591,7 @@ class Place(ManipulationSkill):
             self.width, grip.carry_forward, grip.carry_height, -self.config.rise_hands_open
         )
         side = 0.0 if self.release_at is None else float(self.release_at[0][1])
-        return {name: (x, y + side, z) for name, (x, y, z) in hands.items()}
+        return shifted_sideways(hands, side)
 
     def _phase_step_back(self, obs: Observation) -> Directive:
         cfg = self.config
@@ -646,6 +645,16 @@ def full_hinge(
     height = min(hands - deep.hand_z, body.nominal_height, max_height)
     pitch = min(deep.base_pitch, max_pitch)
     return dataclasses.replace(deep, base_height=height, base_pitch=pitch, hand_z=hands - height)
+
+
+def sideways_midpoint(hands: dict) -> float:
+    """The hands' midpoint sideways (base frame y, m)."""
+    return float(np.mean([hand[1] for hand in hands.values()]))
+
+
+def shifted_sideways(hands: dict, offset: float) -> dict:
+    """Every hand target moved ``offset`` m sideways (base frame y); their gap is kept."""
+    return {side: (x, y + offset, z) for side, (x, y, z) in hands.items()}
 
 
 def replace_x(point: np.ndarray, x: float) -> np.ndarray:
