@@ -66,6 +66,12 @@ class ManipulationSkill(Skill):
         low = max(self.body.min_height, self.config.squat_height)
         return dataclasses.replace(self.body, min_height=low)
 
+    def _bend_time(self, posture: Posture) -> float:
+        """Seconds the torso takes to pitch into ``posture``: at the config's ``bend_rate``,
+        or the controller's own when that is None."""
+        rate = self.config.bend_rate
+        return bend_time(posture) if rate is None else posture.base_pitch / rate
+
     def _in_phase(self, obs: Observation) -> float:
         return obs.time - self.since
 
@@ -106,18 +112,21 @@ class ManipulationSkill(Skill):
         """Stand at ``posture``, hands at ``hands`` (height-servoed unless ``servo`` is off)."""
         if servo:
             hands = self.servo.command(obs, hands)
-        height = posture.base_height
+        height, pitch = posture.base_height, posture.base_pitch
         # Lowering, the pelvis goes down over a set time: in a hinge no faster than the
         # hips bend (lowering it first is a squat, and its knees push a box on the floor
         # away; bending first tips it backwards), in a squat over the config's squat_time.
-        ramp = BEND_LEAD * bend_time(posture) if posture.hinged else self.config.squat_time
-        if self.phase == "lower" and ramp > 0.0:
+        lowering = self.phase == "lower"
+        ramp = BEND_LEAD * self._bend_time(posture) if posture.hinged else self.config.squat_time
+        if lowering and ramp > 0.0:
             share = min(1.0, self._in_phase(obs) / ramp)
             height = self.body.nominal_height + share * (height - self.body.nominal_height)
+        if lowering and posture.hinged and self.config.bend_rate is not None:
+            pitch *= min(1.0, self._in_phase(obs) / self._bend_time(posture))
         return Directive(
             stand=True,
             base_height=height,
-            base_pitch=posture.base_pitch,
+            base_pitch=pitch,
             hands=hands,
             palms=palms_for(hands, self.grip, self.palm_pitch),
         )

@@ -118,6 +118,13 @@ class PlaceConfig:
     # seeds 1013 and 1015 ended so).  At 1.40 the pelvis stays below 1.45 with the waist
     # straight.
     hinge_pitch_max: float = 1.40
+    # rad/s the torso pitches into the floor hinge at while lowering (None: the controller's
+    # own 0.6).  Bent over at 0.6 with the box held ahead, the CoM ran forwards of the feet:
+    # the controller's QP put its ZMP 1.7 cm ahead, not the 5.4 cm its balance asked, and
+    # the measured one was 0.5 cm ahead; the DCM was 7 cm out 1.2 s into the bend and the
+    # G1 stepped and fell (traced, Hanoi nominal seeds 1043 and 1044 at 620dc82; the same
+    # episodes, run on from the start of that lowering with the bend at 0.3, set b3 down).
+    bend_rate: float | None = 0.3
     squat_time: float = 0.0  # s over which the pelvis goes down into a squat (0: the
     # controller's own ramp; a slower one is measured for Pickup only)
     descend_time: float = 4.0  # s to set the box down
@@ -484,7 +491,7 @@ class Place(ManipulationSkill):
             # Already down (it hung lower than measured): let go here; pressing it into the
             # floor, the robot leaned on it and fell forwards when the hands opened.
             self._start_release(obs, centre, yaw)
-        elif self._in_phase(obs) > cfg.lower_time:
+        elif self._in_phase(obs) > max(cfg.lower_time, self._bend_time(posture)):
             self._enter("descend", obs)
         return self._posture(obs, posture, hands)
 
