@@ -66,11 +66,21 @@ class ManipulationSkill(Skill):
         low = max(self.body.min_height, self.config.squat_height)
         return dataclasses.replace(self.body, min_height=low)
 
+    def _slow_bend(self, posture: Posture) -> bool:
+        """Lowering into ``posture`` bends at the config's ``bend_rate``, not the controller's:
+        a hinge with the pelvis at least ``bend_slow_height`` high (straighter legs)."""
+        cfg = self.config
+        return (
+            posture.hinged
+            and cfg.bend_rate is not None
+            and posture.base_height >= cfg.bend_slow_height - 1e-9
+        )
+
     def _bend_time(self, posture: Posture) -> float:
-        """Seconds the torso takes to pitch into ``posture``: at the config's ``bend_rate``,
-        or the controller's own when that is None."""
-        rate = self.config.bend_rate
-        return bend_time(posture) if rate is None else posture.base_pitch / rate
+        """Seconds the torso takes to pitch into ``posture`` (at ``bend_rate`` in a slow bend)."""
+        if self._slow_bend(posture):
+            return posture.base_pitch / self.config.bend_rate
+        return bend_time(posture)
 
     def _in_phase(self, obs: Observation) -> float:
         return obs.time - self.since
@@ -117,12 +127,17 @@ class ManipulationSkill(Skill):
         # hips bend (lowering it first is a squat, and its knees push a box on the floor
         # away; bending first tips it backwards), in a squat over the config's squat_time.
         lowering = self.phase == "lower"
-        ramp = BEND_LEAD * self._bend_time(posture) if posture.hinged else self.config.squat_time
+        slow = self._slow_bend(posture)
+        if slow:
+            # Height and pitch arrive together, as the controller ramps them itself
+            ramp = self._bend_time(posture)
+        else:
+            ramp = BEND_LEAD * bend_time(posture) if posture.hinged else self.config.squat_time
         if lowering and ramp > 0.0:
             share = min(1.0, self._in_phase(obs) / ramp)
             height = self.body.nominal_height + share * (height - self.body.nominal_height)
-        if lowering and posture.hinged and self.config.bend_rate is not None:
-            pitch *= min(1.0, self._in_phase(obs) / self._bend_time(posture))
+            if slow:
+                pitch *= share
         return Directive(
             stand=True,
             base_height=height,
