@@ -66,22 +66,6 @@ class ManipulationSkill(Skill):
         low = max(self.body.min_height, self.config.squat_height)
         return dataclasses.replace(self.body, min_height=low)
 
-    def _slow_bend(self, posture: Posture) -> bool:
-        """Lowering into ``posture`` bends at the config's ``bend_rate``, not the controller's:
-        a hinge with the pelvis at least ``bend_slow_height`` high (straighter legs)."""
-        cfg = self.config
-        return (
-            posture.hinged
-            and cfg.bend_rate is not None
-            and posture.base_height >= cfg.bend_slow_height - 1e-9
-        )
-
-    def _bend_time(self, posture: Posture) -> float:
-        """Seconds the torso takes to pitch into ``posture`` (at ``bend_rate`` in a slow bend)."""
-        if self._slow_bend(posture):
-            return posture.base_pitch / self.config.bend_rate
-        return bend_time(posture)
-
     def _in_phase(self, obs: Observation) -> float:
         return obs.time - self.since
 
@@ -122,26 +106,18 @@ class ManipulationSkill(Skill):
         """Stand at ``posture``, hands at ``hands`` (height-servoed unless ``servo`` is off)."""
         if servo:
             hands = self.servo.command(obs, hands)
-        height, pitch = posture.base_height, posture.base_pitch
+        height = posture.base_height
         # Lowering, the pelvis goes down over a set time: in a hinge no faster than the
         # hips bend (lowering it first is a squat, and its knees push a box on the floor
         # away; bending first tips it backwards), in a squat over the config's squat_time.
-        lowering = self.phase == "lower"
-        slow = self._slow_bend(posture)
-        if slow:
-            # Height and pitch arrive together, as the controller ramps them itself
-            ramp = self._bend_time(posture)
-        else:
-            ramp = BEND_LEAD * bend_time(posture) if posture.hinged else self.config.squat_time
-        if lowering and ramp > 0.0:
+        ramp = BEND_LEAD * bend_time(posture) if posture.hinged else self.config.squat_time
+        if self.phase == "lower" and ramp > 0.0:
             share = min(1.0, self._in_phase(obs) / ramp)
             height = self.body.nominal_height + share * (height - self.body.nominal_height)
-            if slow:
-                pitch *= share
         return Directive(
             stand=True,
             base_height=height,
-            base_pitch=pitch,
+            base_pitch=posture.base_pitch,
             hands=hands,
             palms=palms_for(hands, self.grip, self.palm_pitch),
         )

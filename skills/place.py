@@ -118,19 +118,6 @@ class PlaceConfig:
     # seeds 1013 and 1015 ended so).  At 1.40 the pelvis stays below 1.45 with the waist
     # straight.
     hinge_pitch_max: float = 1.40
-    # rad/s the torso pitches into a straight-legged floor hinge at while lowering, the
-    # pelvis coming down with it (None: the controller's own 0.6).  Bent over at 0.6 with
-    # the box held ahead, the CoM ran forwards of the feet: the controller's QP put its ZMP
-    # 1.7 cm ahead, not the 5.4 cm its balance asked, and the measured one was 0.5 cm
-    # ahead; the DCM was 7 cm out 1.2 s into the bend and the G1 stepped and fell (traced,
-    # Hanoi nominal seeds 1043 and 1044 at 620dc82, b3 with the pelvis at 0.70 m; the same
-    # episodes, run on from the start of that lowering with the bend at 0.3, set b3 down) ...
-    bend_rate: float | None = 0.3
-    # ... only with the pelvis this high (m) or higher.  Lower, it is half a squat: b1's
-    # first floor Place (pelvis 0.53 m) fell in 10 of 10 Hanoi episodes bending at 0.3
-    # with the pelvis down first (432e412), and in nominal 1040 with both at the
-    # controller's rate of 0.3; at 0.6 it passed in all of them.
-    bend_slow_height: float = 0.65
     squat_time: float = 0.0  # s over which the pelvis goes down into a squat (0: the
     # controller's own ramp; a slower one is measured for Pickup only)
     descend_time: float = 4.0  # s to set the box down
@@ -497,7 +484,7 @@ class Place(ManipulationSkill):
             # Already down (it hung lower than measured): let go here; pressing it into the
             # floor, the robot leaned on it and fell forwards when the hands opened.
             self._start_release(obs, centre, yaw)
-        elif self._in_phase(obs) > max(cfg.lower_time, self._bend_time(posture)):
+        elif self._in_phase(obs) > cfg.lower_time:
             self._enter("descend", obs)
         return self._posture(obs, posture, hands)
 

@@ -836,48 +836,6 @@ def test_place_on_the_floor_leaves_the_held_pair_where_the_hinge_holds_it():
         assert mid == pytest.approx(-0.05, abs=0.002)
 
 
-def test_place_bends_into_a_straight_legged_floor_hinge_at_its_own_slower_rate():
-    # Bent over at the controller's 0.6 rad/s with the box held ahead, the CoM ran forwards
-    # of the feet (Hanoi nominal 1043, 1044 at 620dc82, pelvis at 0.70 m): Place asks for
-    # the pitch and the height a little at a time, together, and stays lowering until the
-    # torso is down.  In a lower hinge (half a squat) it leaves the ramp to the controller.
-    config = PlaceConfig()
-    held = BoxObservation("b1", np.array([0.4, 0.0, 0.755]), 0.0, np.full(3, 0.28))
-    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
-    place = Place(config)
-    place.start(_obs(boxes={"b1": held}, hands=hands), PlaceParams("b1", (0.4, 0.0, 0.0)))
-    place.step(_obs(boxes={"b1": held}, hands=hands))
-    assert place.phase == "lower" and place.posture.hinged
-    assert place.posture.base_height >= config.bend_slow_height
-    full = place.posture.base_pitch
-    bend = full / config.bend_rate
-    assert bend > config.lower_time  # else the test would not see the phase held
-    pitches, heights = [], []
-    for k in range(1, int(bend / 0.02) + 10):
-        directive = place.step(_obs(0.02 * k, boxes={"b1": held}, hands=hands))
-        if place.phase != "lower":
-            break
-        pitches.append(directive.base_pitch)
-        heights.append(directive.base_height)
-    assert len(pitches) * 0.02 == pytest.approx(bend, abs=0.05)
-    rates = np.diff(pitches) / 0.02
-    assert np.all(rates <= config.bend_rate + 1e-6) and pitches[-1] == pytest.approx(full, abs=0.01)
-    # the pelvis half-way down when the torso is half-way over
-    half = len(pitches) // 2
-    low = place.posture.base_height
-    assert heights[half] == pytest.approx((G1_BODY.nominal_height + low) / 2, abs=0.01)
-    # a box held higher in the hands has a lower hinge: the full pitch is asked at once
-    held = BoxObservation("b1", np.array([0.4, 0.0, 0.85]), 0.0, np.full(3, 0.28))
-    place = Place(config)
-    place.start(_obs(boxes={"b1": held}, hands=hands), PlaceParams("b1", (0.4, 0.0, 0.0)))
-    place.step(_obs(boxes={"b1": held}, hands=hands))
-    assert place.posture.hinged and place.posture.base_height < config.bend_slow_height
-    directive = place.step(_obs(0.02, boxes={"b1": held}, hands=hands))
-    assert place.phase == "lower" and directive.base_pitch == pytest.approx(
-        place.posture.base_pitch
-    )
-
-
 def test_place_opens_the_hands_about_the_box_where_they_hold_it():
     place = _stack_place(-0.05)
     held = {"left": np.array([0.4, 0.02, 0.2]), "right": np.array([0.4, -0.26, 0.2])}
