@@ -199,6 +199,24 @@ def test_palms_turn_the_hands_to_the_asked_pitch_facing_each_other(rig):
         assert np.linalg.norm(controller._hand_in_base(side) - hands[side]) < 0.03
 
 
+def test_dropping_the_palms_returns_the_freed_arm_joints_at_the_null_rate(rig):
+    # Freed at once, the wrists and the elbow's swivel jumped 0.4 rad a tick back to the
+    # nominal posture, and the whipping arms kicked the G1 into a capture step.
+    backend, controller, proprio = rig
+    hands = {"left": (0.40, 0.10, 0.20), "right": (0.40, -0.10, 0.20)}
+    proprio = run(backend, controller, proprio, Directive(hands=hands, palms=(0.6, 0.0)), 2.0)
+    dt, cfg = backend.control_dt, controller.config
+    last, moved = controller.arm_virtual["left"].copy(), []
+    for _ in range(20):
+        proprio = run(backend, controller, proprio, Directive(hands=hands), dt)
+        now = controller.arm_virtual["left"].copy()
+        moved.append(np.abs(now - last).max())
+        last = now
+    # The null-space return's share, plus what the hand task itself asks of the joints.
+    assert max(moved) < 2 * cfg.arm_null_rate * dt
+    assert backend.events == []
+
+
 def test_arm_ik_stops_a_joint_at_its_limit_and_the_others_make_up(rig):
     backend, controller, proprio = rig
     hands = {"left": (0.35, 0.15, 0.10), "right": (0.35, -0.15, 0.10)}

@@ -93,6 +93,13 @@ class WBCConfig:
     # onto their stops).
     virtual_arm_ik: bool = True
     arm_ik_iterations: int = 2  # IK steps per tick on the model's arm
+    # rad/s at most at which the arm IK returns the joints its task leaves free to the
+    # nominal arm posture (None: at once).  Dropping the palms from a directive frees the
+    # wrists and the elbow's swivel; returned at once (the IK's 0.2 rad a step), they
+    # whipped the arms: traced, Hanoi DR seeds 1054 and 1057 at 8161f70, rising from a
+    # stack Place, the feet's load fell from 306 to 124 N within 0.07 s, a capture step
+    # followed and the box just set down was knocked off the stack.
+    arm_null_rate: float | None = 2.0
     # m the arm IK's goal may lie beyond the measured hand along the line between the
     # hands; the rest of a squeeze is the hand force's (None: the whole of it is the IK's)
     squeeze_preload: float | None = 0.01
@@ -711,8 +718,11 @@ class ModelBasedWBC(WholeBodyController):
         targets is then the squeeze, and nothing the box does to the arm moves the targets
         (taken from the measured joints, a squeezed box walked the arm onto its stops).
         """
-        robot, d = self.robot, self._ik_data
+        robot, d, cfg = self.robot, self._ik_data, self.config
         adr = robot.qpos_adr[arm]
+        null_limit = None
+        if cfg.arm_null_rate is not None:
+            null_limit = cfg.arm_null_rate * self.control_dt / cfg.arm_ik_iterations
         q_virtual = self.arm_virtual.get(side)
         if q_virtual is None:
             q_virtual = robot.data.qpos[adr].copy()
@@ -733,7 +743,9 @@ class ModelBasedWBC(WholeBodyController):
                 )
             # What the task leaves free (the elbow's swivel; more without palms) goes back
             # to the nominal arm posture.
-            q_virtual = self._limb_ik(arm, J, error, hold=self.nominal_q[arm], q=q_virtual)
+            q_virtual = self._limb_ik(
+                arm, J, error, hold=self.nominal_q[arm], q=q_virtual, null_limit=null_limit
+            )
         self.arm_virtual[side] = q_virtual
         return q_virtual.copy()
 
@@ -853,6 +865,7 @@ class ModelBasedWBC(WholeBodyController):
         error: np.ndarray,
         hold: np.ndarray | None = None,
         q: np.ndarray | None = None,
+        null_limit: float | None = None,
     ) -> np.ndarray:
         """One damped least-squares step: joint positions of ``joints`` that remove ``error``.
 
@@ -861,7 +874,8 @@ class ModelBasedWBC(WholeBodyController):
         held box twisted the G1's wrists by up to 80° over a 25 s carry and slipped out.
         A joint the step would take past its range stops at the limit, and the others make
         up for it (unchecked, a hand pose out of reach walked the G1's elbow and shoulder
-        onto their stops and the palm turned over).
+        onto their stops and the palm turned over).  ``null_limit``: rad the null-space
+        return may move a joint in this step.
         """
         J = jacobian[:, self.actuated[joints]]
         if q is None:
@@ -877,7 +891,11 @@ class ModelBasedWBC(WholeBodyController):
             wanted = np.linalg.solve(damped, Jf.T @ (error - J[:, fixed] @ step[fixed]))
             if hold is not None:
                 null = _eye(k) - np.linalg.solve(damped, Jf.T) @ Jf
-                wanted += null @ (hold - q)[free]
+                back = null @ (hold - q)[free]
+                largest = float(np.abs(back).max(initial=0.0))
+                if null_limit is not None and largest > null_limit:
+                    back *= null_limit / largest
+                wanted += back
             largest = float(np.abs(wanted).max(initial=0.0))
             # Scaled, not clipped joint by joint: a clipped step points elsewhere.
             step[free] = wanted * min(1.0, IK_STEP / largest) if largest > 0 else wanted
