@@ -93,12 +93,12 @@ class WBCConfig:
     # onto their stops).
     virtual_arm_ik: bool = True
     arm_ik_iterations: int = 2  # IK steps per tick on the model's arm
-    # rad/s at most at which the arm IK returns the joints its task leaves free to the
-    # nominal arm posture (None: at once).  Dropping the palms from a directive frees the
-    # wrists and the elbow's swivel; returned at once (the IK's 0.2 rad a step), they
-    # whipped the arms: traced, Hanoi DR seeds 1054 and 1057 at 8161f70, rising from a
-    # stack Place, the feet's load fell from 306 to 124 N within 0.07 s, a capture step
-    # followed and the box just set down was knocked off the stack.
+    # rad/s at most at which the arm IK, with no palms asked, returns the joints its task
+    # leaves free to the nominal arm posture (None: at once).  Dropping the palms from a
+    # directive frees the wrists and the elbow's swivel; returned at once (the IK's 0.2
+    # rad a step), they whipped the arms: traced, Hanoi DR seeds 1054 and 1057 at
+    # 8161f70, rising from a stack Place, the feet's load fell from 306 to 124 N within
+    # 0.07 s, a capture step followed and the box just set down was knocked off the stack.
     arm_null_rate: float | None = 2.0
     # m the arm IK's goal may lie beyond the measured hand along the line between the
     # hands; the rest of a squeeze is the hand force's (None: the whole of it is the IK's)
@@ -721,7 +721,10 @@ class ModelBasedWBC(WholeBodyController):
         robot, d, cfg = self.robot, self._ik_data, self.config
         adr = robot.qpos_adr[arm]
         null_limit = None
-        if cfg.arm_null_rate is not None:
+        # Only without palms: limited with them too (62e2023), 2 of the first 12 Hanoi
+        # episodes and a replay of a third fell in a floor Place's hip hinge, where none
+        # had fallen before; the trouble was the drop, not the hold
+        if cfg.arm_null_rate is not None and palms is None:
             null_limit = cfg.arm_null_rate * self.control_dt / cfg.arm_ik_iterations
         q_virtual = self.arm_virtual.get(side)
         if q_virtual is None:
