@@ -387,6 +387,43 @@ def test_a_held_box_is_let_go_once_the_hands_close_on_nothing():
     assert dropped.session.held_box is None
 
 
+def test_the_world_view_and_the_trace_give_a_rolled_box_its_footprint_yaw():
+    # Boxes roll a quarter turn in the grip.  With the x axis pointing up, the x axis's
+    # heading is noise, and it was the yaw a box stacked onto this one was squared to
+    # (traced, Hanoi nominal seed 1045 at 8a426c3: b1 set 15° off b2's faces).
+    from types import SimpleNamespace
+
+    from hanoi_tamp.execution.session_world import SessionWorld
+
+    boxes = hanoi_boxes()
+    footprint = 0.3
+    half = math.pi / 4
+    roll = np.array([math.cos(half), 0.0, math.sin(half), 0.0])  # x axis up
+    for tilt in (0.02, -0.02):  # tipped a little along a diagonal of its footprint
+        s = math.sin(tilt / 2) / math.sqrt(2)
+        wobble = np.array([math.cos(tilt / 2), 0.0, s, s])
+        rolled = quat_mul(quat_mul(quat_from_yaw(footprint), roll), wobble)
+        boxes["b2"] = TrueBox("b2", boxes["b2"].pos, rolled, boxes["b2"].size)
+        truth = truth_at(boxes=boxes)
+        percept = Perception(NOISE_FREE, np.random.default_rng(0)).reset(truth)
+        session = SimpleNamespace(
+            held_box=None,
+            time=0.0,
+            percept=percept,
+            backend=SimpleNamespace(
+                instance=SimpleNamespace(robot_start=(0.0, 0.0, 0.0)), ground_truth=lambda: truth
+            ),
+        )
+        world = SessionWorld(session)
+        sample = world.state_sample()
+        for yaw in (
+            world.perceive().boxes["b2"].yaw,
+            sample.boxes_perceived["b2"][3],
+            sample.boxes_true["b2"][3],
+        ):
+            assert math.remainder(yaw - footprint, math.pi / 2) == pytest.approx(0.0, abs=1e-3)
+
+
 # --- the pose estimate ----------------------------------------------------------------------
 
 

@@ -36,6 +36,15 @@ def test_hanoi_3_has_seven_moves(planner, optimal, robot_at, actions):
     assert [a.name for a in result.plan.actions].count("locomotion") == actions - 14
 
 
+@pytest.mark.parametrize(("planner", "optimal"), ALL_VARIANTS)
+def test_every_planner_gives_three_box_hanoi_the_same_plan(planner, optimal):
+    # The Hanoi benchmark runs pyperplan; the same actions from every other planner make
+    # its physics episodes the episodes of those planners too (they replay to the tick).
+    reference = plan(hanoi_problem(3, robot_at="origin"), "pyperplan").plan.actions
+    result = plan(hanoi_problem(3, robot_at="origin"), planner, optimal=optimal)
+    assert [str(a) for a in result.plan.actions] == [str(a) for a in reference]
+
+
 @pytest.mark.parametrize("planner", planner_names())
 def test_hanoi_4_has_fifteen_moves(planner):
     result = plan(hanoi_problem(4), planner)

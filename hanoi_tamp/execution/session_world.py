@@ -16,7 +16,7 @@ from typing import Any
 from hanoi_tamp.execution.world import BoxView, WorldView
 from hanoi_tamp.planning.state import ROBOT_START
 from hanoi_tamp.trace.schema import GroundTruthEvent, StateSampleRecord
-from hanoi_tamp.world.perception import quat_to_mat, yaw_of_quat
+from hanoi_tamp.world.perception import footprint_yaw, quat_to_mat, yaw_of_quat
 from hanoi_tamp.world.symbolic import symbolic_state_from_percept
 
 HELD_MAX_DISTANCE = 0.8  # m, base to box centre (xy) for a box still in the hands
@@ -126,7 +126,7 @@ class SessionWorld:
                 continue  # a spot off the towers, or an empty tower
             tower, boxes = percept.towers[name], [percept.boxes[b] for b in stack]
             footprints = tuple(
-                (b.pos[0], b.pos[1], yaw_of_quat(b.quat), b.size[0], b.size[1]) for b in boxes
+                (b.pos[0], b.pos[1], footprint_yaw(b.quat), b.size[0], b.size[1]) for b in boxes
             )
             widest = max(max(f[3], f[4]) for f in footprints)
             x, y, _ = percept.base_pose_2d
@@ -142,7 +142,7 @@ class SessionWorld:
             name: BoxView(
                 name,
                 tuple(float(v) for v in b.pos),
-                yaw_of_quat(b.quat),
+                footprint_yaw(b.quat),
                 tuple(float(v) for v in b.size),
                 b.visible,
             )
@@ -159,11 +159,12 @@ class SessionWorld:
             robot_believed=percept.base_pose_2d,
             robot_true=(float(truth.base_pos[0]), float(truth.base_pos[1]), true_yaw),
             boxes_perceived={
-                n: (*(float(v) for v in b.pos), yaw_of_quat(b.quat))
+                n: (*(float(v) for v in b.pos), footprint_yaw(b.quat))
                 for n, b in percept.boxes.items()
             },
             boxes_true={
-                n: (*(float(v) for v in b.pos), yaw_of_quat(b.quat)) for n, b in truth.boxes.items()
+                n: (*(float(v) for v in b.pos), footprint_yaw(b.quat))
+                for n, b in truth.boxes.items()
             },
             holding=self.session.held_box,
         )

@@ -238,7 +238,7 @@ class Percept:
         c, s = math.cos(self.base_yaw), math.sin(self.base_yaw)
         dx, dy = box.pos[0] - self.base_pos[0], box.pos[1] - self.base_pos[1]
         pos = np.array([c * dx + s * dy, -s * dx + c * dy, box.pos[2]])
-        return pos, wrap_angle(yaw_of_quat(box.quat) - self.base_yaw)
+        return pos, wrap_angle(footprint_yaw(box.quat) - self.base_yaw)
 
     def to_dict(self) -> dict:
         """Plain JSON-ready form (for traces)."""
