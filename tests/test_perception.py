@@ -411,7 +411,8 @@ def test_the_world_view_and_the_trace_give_a_rolled_box_its_footprint_yaw():
             time=0.0,
             percept=percept,
             backend=SimpleNamespace(
-                instance=SimpleNamespace(robot_start=(0.0, 0.0, 0.0)), ground_truth=lambda: truth
+                instance=SimpleNamespace(robot_start=(0.0, 0.0, 0.0)),
+                ground_truth=lambda truth=truth: truth,
             ),
         )
         world = SessionWorld(session)
