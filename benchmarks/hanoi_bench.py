@@ -151,7 +151,8 @@ def final_pose_error(trace: Path, instance, boxes: int) -> dict | None:
 
     The ideal tower stands on the goal tower's marker, largest box at the bottom,
     every box at the marker's yaw (modulo 90°: a square box turned a quarter is
-    the same placement).  None when the trace holds no true box poses (symbolic).
+    the same placement; the trace's yaw is the footprint's, steady for a box rolled
+    onto a side).  None when the trace holds no true box poses (symbolic).
     """
     from hanoi_tamp.trace.reader import read_trace
     from hanoi_tamp.trace.schema import StateSampleRecord
