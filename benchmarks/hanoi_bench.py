@@ -133,6 +133,7 @@ def run_episode_trial(episode: Episode, settings: Settings) -> dict:
         "episode_wall": wall,
         "trace": None if trace is None else str(trace),
         "pose_error": final_pose_error(trace, instance, settings.boxes) if trace else None,
+        "place_errors": place_errors(trace) if trace else None,
     }
     record["failure"] = None if result.success else classify_failure(record)
     return record
@@ -169,6 +170,53 @@ def final_pose_error(trace: Path, instance, boxes: int) -> dict | None:
         x, y, _, yaw = last[box.name]
         rel = math.remainder(yaw - tower.yaw, math.pi / 2)
         errors[box.name] = (x - tower.x, y - tower.y, rel)
+    return errors
+
+
+# The placed box's pose is read this long after its Place ends (state samples come at 2 Hz).
+PLACE_SETTLE_S = 0.3
+
+
+def place_errors(trace: Path) -> list[dict]:
+    """Per successful Place: the placed box's true pose against its true target, once down.
+
+    The target of ``putdown(box, loc)`` is the tower's marker; of ``stack(box, under, loc)``,
+    ``under``'s true pose at the same moment.  ``dx``/``dy`` are in world axes (m),
+    ``dyaw`` modulo 90° (rad).  Empty when the trace has no true box poses (symbolic).
+    """
+    from hanoi_tamp.trace.reader import read_trace
+    from hanoi_tamp.trace.schema import SkillEndRecord, StateSampleRecord
+
+    records = read_trace(trace).records
+    header = records[0]  # the reader makes sure the first is the header
+    samples = [r for r in records if isinstance(r, StateSampleRecord) and r.boxes_true]
+    errors = []
+    for end in records:
+        if not isinstance(end, SkillEndRecord) or end.kind != "place" or end.outcome != "success":
+            continue
+        verb, box, *rest = end.action.strip("()").split()
+        after = next((s for s in samples if s.time >= end.time + PLACE_SETTLE_S), None)
+        if after is None and samples and samples[-1].time >= end.time:
+            after = samples[-1]  # the episode ended with this Place: its last sample
+        if after is None or box not in after.boxes_true:
+            continue
+        if verb == "stack":
+            if rest[0] not in after.boxes_true:
+                continue
+            tx, ty, _, tyaw = after.boxes_true[rest[0]]
+        elif rest and rest[0] in header.locations:
+            tx, ty, tyaw = header.locations[rest[0]]
+        else:
+            continue
+        x, y, _, yaw = after.boxes_true[box]
+        errors.append(
+            {
+                "onto": "box" if verb == "stack" else "floor",
+                "dx": x - tx,
+                "dy": y - ty,
+                "dyaw": math.remainder(yaw - tyaw, math.pi / 2),
+            }
+        )
     return errors
 
 
@@ -239,6 +287,7 @@ def summarize_setting(records: list[dict], boxes: int) -> dict:
                 errors["yaw_rad"].append(abs(dyaw))
     walls = [r["episode_wall"] for r in valid]
     sims = [r["sim_time"] for r in valid]
+    places = [e for r in valid for e in _recorded_place_errors(r)]
     return {
         "episodes": n,
         "errors": len(records) - n,
@@ -252,9 +301,26 @@ def summarize_setting(records: list[dict], boxes: int) -> dict:
         "failures_by_skill": dict(Counter(f["skill"] for f in failures).most_common()),
         "failures_by_cause": dict(Counter(f["cause"] for f in failures).most_common()),
         "final_pose_error": {k: _mean_std(v) for k, v in errors.items()},
+        "place_error": {
+            onto: {
+                "distance_m": _mean_std(
+                    [math.hypot(e["dx"], e["dy"]) for e in places if e["onto"] == onto]
+                ),
+                "yaw_rad": _mean_std([abs(e["dyaw"]) for e in places if e["onto"] == onto]),
+            }
+            for onto in ("floor", "box")
+        },
         "episode_wall_s": _mean_std(walls),
         "real_time_factor": sum(sims) / sum(walls) if walls and sum(walls) > 0 else None,
     }
+
+
+def _recorded_place_errors(record: dict) -> list[dict]:
+    """A record's Place errors; from its trace when it was written before they were kept."""
+    if record.get("place_errors") is not None:
+        return record["place_errors"]
+    trace = record.get("trace")
+    return place_errors(Path(trace)) if trace and Path(trace).is_file() else []
 
 
 def summarize(records: list[dict], settings: Settings) -> dict:

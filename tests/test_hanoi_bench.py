@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 from conftest import invoke, one_error_line
@@ -198,3 +199,53 @@ def test_records_from_before_the_contact_solver_setting_count_as_noslip(tmp_path
     )
     # They ran noslip, not the default of today (hard-friction).
     assert _run(tmp_path, 1)["trials_reused"] == 0
+
+
+def test_place_errors_measure_each_placed_box_against_its_true_target(tmp_path):
+    from hanoi_tamp.trace import TraceWriter
+    from hanoi_tamp.trace.schema import HeaderRecord, SkillEndRecord, StateSampleRecord
+
+    path = tmp_path / "t.jsonl"
+    with TraceWriter(path) as write:
+        header = HeaderRecord(
+            world="mujoco",
+            planner="pyperplan",
+            goal_source="<x>",
+            goal_pddl="(and)",
+            max_replans=1,
+            locations={"l3": (2.0, 0.0, 0.0)},
+        )
+        write(header)
+
+        def place(action, end):
+            write(
+                SkillEndRecord(
+                    time=end,
+                    invocation=1,
+                    kind="place",
+                    action=action,
+                    outcome="success",
+                    start=end - 10.0,
+                    duration=10.0,
+                )
+            )
+
+        def sample(time, boxes):
+            write(StateSampleRecord(time=time, robot_believed=(0, 0, 0), boxes_true=boxes))
+
+        sample(9.9, {"b2": (1.0, 0.0, 0.15, 0.0)})  # still in the hands: not this one
+        place("(putdown b2 l3)", 10.0)
+        sample(10.5, {"b2": (2.03, -0.01, 0.15, 0.05)})
+        place("(stack b1 b2 l3)", 20.0)
+        # b1 sits 2 cm off b2 and turned 0.1 rad from it (and a quarter turn, the same box)
+        sample(20.5, {"b2": (2.03, -0.01, 0.15, 0.05), "b1": (2.05, -0.01, 0.45, 0.15 + 1.5708)})
+    errors = hb.place_errors(path)
+    assert [e["onto"] for e in errors] == ["floor", "box"]
+    assert errors[0]["dx"] == pytest.approx(0.03) and errors[0]["dyaw"] == pytest.approx(0.05)
+    assert errors[1]["dx"] == pytest.approx(0.02) and errors[1]["dy"] == pytest.approx(0.0)
+    assert errors[1]["dyaw"] == pytest.approx(0.1, abs=1e-4)
+    summary = hb.summarize_setting([_record(True, 7, 28) | {"place_errors": errors}], boxes=3)
+    assert summary["place_error"]["floor"]["distance_m"]["mean"] == pytest.approx(
+        math.hypot(0.03, 0.01)
+    )
+    assert summary["place_error"]["box"]["yaw_rad"]["n"] == 1
