@@ -421,6 +421,32 @@ def test_a_walking_gait_keeps_both_feet_down_while_its_dcm_is_off_the_plan():
     assert state.phase == "single" and state.liftoff is not None
 
 
+def test_a_smaller_dcm_error_towards_the_foot_about_to_lift_keeps_it_down():
+    omega, walk = 3.6, np.array([0.2, 0.0, 0.0])
+
+    def end_of_double_support_with(error_towards_lift):
+        gait = _standing_gait()
+        for _ in range(400):
+            state = gait.update(0.01, walk, True, omega, np.zeros(2), None, np.zeros(2))
+            if state.touchdown:
+                break
+        landed = state.touchdown
+        # the foot that lifts next is the one that carried the robot through the step
+        lift = "left" if landed == "right" else "right"
+        towards = gait.feet[lift].xy - gait.feet[landed].xy
+        error = error_towards_lift * towards / np.linalg.norm(towards)
+        while gait.phase == "double":
+            state = gait.update(0.01, walk, True, omega, error, None, np.zeros(2))
+        return gait, state
+
+    # 4 cm (short of hold_error) towards the lifting foot: it stays down
+    gait, state = end_of_double_support_with(0.04)
+    assert state.phase == "stand" and state.liftoff is None and gait.recovering
+    # the same 4 cm towards the foot that carries next: it lifts
+    gait, state = end_of_double_support_with(-0.04)
+    assert state.phase == "single" and state.liftoff is not None
+
+
 def test_a_standing_robot_pushed_forward_10_ns_steps_and_stays_up(rig):
     backend, controller, proprio = rig
     proprio = run(backend, controller, proprio, Directive(), 1.0)

@@ -66,6 +66,12 @@ class GaitConfig:
     # m of DCM error from the walking plan at the end of a double support beyond which the
     # next foot stays down until the DCM has settled (None: it always lifts)
     hold_error: float | None = 0.05
+    # m of that error towards the foot about to lift beyond which it stays down as well:
+    # the stance foot's ZMP cannot pull a DCM back from its far side (about 3 cm of sole
+    # beside its centre, and the feedback asks 2.6 times the error).  Traced (Hanoi DR
+    # 1056, a carry's final approach): 4.1 cm towards the right foot as it lifted grew to
+    # 7.8 cm in its swing, the catch came at touchdown and the G1 fell sideways
+    hold_toward_lift: float | None = 0.03
     # m beyond step_width a stop may leave the feet apart; wider, the gait takes another
     # step.  Traced (Hanoi nominal 1021, 1033, 1008): a turn in place ended with the feet
     # 0.28 m apart (the step adjustment had widened its last step), and the walk that
@@ -250,7 +256,7 @@ class Gait:
                 self.phase, self.phase_time = "stand", 0.0
             elif self.stopping and self._stopped():
                 self.phase, self.phase_time, self.width_steps = "stand", 0.0, 0
-            elif _beyond(dcm_error, cfg.hold_error) and not self._must_recover(dcm_outside):
+            elif self._must_hold(dcm_error) and not self._must_recover(dcm_outside):
                 # Off the plan with the DCM still over both feet: stay on both until it
                 # has settled.  Lifting the next foot lifted the one the DCM was heading
                 # for (traced, Hanoi seed 1015: 7.9 cm off towards the right foot as the
@@ -312,6 +318,20 @@ class Gait:
 
     def _must_recover(self, dcm_outside: np.ndarray | None) -> bool:
         return _beyond(dcm_outside, self.config.recovery_outside)
+
+    def _must_hold(self, dcm_error: np.ndarray | None) -> bool:
+        """Off the plan at the end of a double support (``stance_side`` already the foot
+        that will carry): so far, or so far towards the foot that would lift, that it
+        stays down."""
+        cfg = self.config
+        if _beyond(dcm_error, cfg.hold_error):
+            return True
+        if cfg.hold_toward_lift is None or dcm_error is None:
+            return False
+        stance, lift = self.feet[self.stance_side], self.feet[OTHER[self.stance_side]]
+        towards = lift.xy - stance.xy
+        distance = float(np.linalg.norm(towards))
+        return distance > 0 and float(dcm_error @ towards) / distance > cfg.hold_toward_lift
 
     def _must_catch(self, dcm_error: np.ndarray | None) -> bool:
         return _beyond(dcm_error, self.config.catch_error)
