@@ -473,7 +473,11 @@ def test_told_to_stand_while_walking_it_steps_on_until_the_walk_has_ramped_down(
     # plan: capture steps off, to see the stop alone.
     gait = controller.gait
     gait.config = dataclasses.replace(
-        gait.config, catch_error=None, recovery_outside=None, hold_error=None
+        gait.config,
+        catch_error=None,
+        recovery_outside=None,
+        hold_error=None,
+        hold_toward_lift=None,
     )
     walk = Directive(velocity=(0.3, 0.0, 0.0), stand=False)
     for _ in range(80):
