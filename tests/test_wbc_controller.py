@@ -394,18 +394,32 @@ def test_a_stop_that_leaves_the_feet_too_wide_takes_another_step():
     assert cfg.min_width <= gait.stance_width() <= cfg.step_width + cfg.stop_width_margin
 
 
+GAIT_OMEGA, GAIT_WALK = 3.6, np.array([0.2, 0.0, 0.0])
+
+
+def _walk_to_touchdown(gait):
+    """Walk on the plan until a foot lands; that tick's state."""
+    for _ in range(400):
+        state = gait.update(0.01, GAIT_WALK, True, GAIT_OMEGA, np.zeros(2), None, np.zeros(2))
+        if state.touchdown:
+            return state
+    raise AssertionError("no foot landed")
+
+
+def _through_double_support(gait, error):
+    """The rest of the double support off the plan by ``error`` (none of it outside the
+    feet); the state at its end."""
+    while gait.phase == "double":
+        state = gait.update(0.01, GAIT_WALK, True, GAIT_OMEGA, error, None, np.zeros(2))
+    return state
+
+
 def test_a_walking_gait_keeps_both_feet_down_while_its_dcm_is_off_the_plan():
-    omega, walk = 3.6, np.array([0.2, 0.0, 0.0])
+    omega, walk = GAIT_OMEGA, GAIT_WALK
 
     def to_end_of_a_double_support(gait, error):
-        for _ in range(400):
-            state = gait.update(0.01, walk, True, omega, np.zeros(2), None, np.zeros(2))
-            if state.touchdown:
-                break
-        while gait.phase == "double":
-            # Off the plan by ``error`` but still over both feet (none of it outside).
-            state = gait.update(0.01, walk, True, omega, np.array(error), None, np.zeros(2))
-        return state
+        _walk_to_touchdown(gait)
+        return _through_double_support(gait, np.array(error))
 
     # 6 cm off (past hold_error, short of catch_error): the next foot stays down.
     gait = _standing_gait()
@@ -422,22 +436,14 @@ def test_a_walking_gait_keeps_both_feet_down_while_its_dcm_is_off_the_plan():
 
 
 def test_a_smaller_dcm_error_towards_the_foot_about_to_lift_keeps_it_down():
-    omega, walk = 3.6, np.array([0.2, 0.0, 0.0])
-
     def end_of_double_support_with(error_towards_lift):
         gait = _standing_gait()
-        for _ in range(400):
-            state = gait.update(0.01, walk, True, omega, np.zeros(2), None, np.zeros(2))
-            if state.touchdown:
-                break
-        landed = state.touchdown
+        landed = _walk_to_touchdown(gait).touchdown
         # the foot that lifts next is the one that carried the robot through the step
         lift = "left" if landed == "right" else "right"
         towards = gait.feet[lift].xy - gait.feet[landed].xy
         error = error_towards_lift * towards / np.linalg.norm(towards)
-        while gait.phase == "double":
-            state = gait.update(0.01, walk, True, omega, error, None, np.zeros(2))
-        return gait, state
+        return gait, _through_double_support(gait, error)
 
     # 4 cm (short of hold_error) towards the lifting foot: it stays down
     gait, state = end_of_double_support_with(0.04)
