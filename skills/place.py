@@ -86,6 +86,21 @@ class PlaceConfig:
     # began to fall, and holding on, at 1e536b6, did not keep it up)
     unload_time: float = 0.1
     load_window: float = 0.5  # s at the start of lowering over which the feet's load is taken
+    # Onto a box, the cues of resting (the hands' lag, an unload under firm_unload) count
+    # only once fresh detections have the held box's lowest corner this close (m) to the
+    # support, on average over the last stack_rest_window of them.  Stacked boxes were let
+    # go too high: the feet 23-25 N light with b1 (13 N) still 10 cm up as the body came
+    # down (Hanoi nominal seed 1050 at e47153e); the hands lagging, or the descent's time
+    # up, with the box 2.5-3.2 cm up (DR seed 1050).  Dropped, they landed 4-5 cm off.  The
+    # corner as seen sits 0.7-0.9 cm below the true one (lowest_corner errs low): at 2 cm
+    # the boxes were still let go 2.7-2.9 cm up (the same two episodes).
+    stack_rest_gap: float = 0.01
+    stack_rest_window: int = 5
+    firm_unload: float = 100.0  # N; an unload this large is the box resting at any height
+    # m the hands go on down past their plan, onto a box still seen above its support when
+    # the descent's time is up, over at most extra_descent_time s
+    extra_descent: float = 0.04
+    extra_descent_time: float = 2.0
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
     # A held box turns with the palms (traced, skill bench floor-move nominal seed 7: as
@@ -184,6 +199,9 @@ class Place(ManipulationSkill):
         self.hands_distance = 0.0  # m ahead of the robot the hands are at the standoff
         self._load: list[float] = []  # the feet's total load early in the lowering (N)
         self._unloaded_since: float | None = None  # s; when the feet's load last fell low
+        self._unload = 0.0  # N the feet's load is below its level early in the lowering
+        self._gaps: list[tuple[float, float]] = []  # (detection time, seen gap m) onto a box
+        self._extra = 0.0  # m the hands have gone on down past their plan (extra_descent)
         self.released = False  # the hands have let go of the box (read by the executor)
         self.held_pitch: float | None = None  # palm pitch the box was held at when Place began
         self.levelled = False  # the box has been levelled (once per Place)
@@ -410,6 +428,33 @@ class Place(ManipulationSkill):
             return False
         return float(box.pos[2] - box.size[2] / 2) < self.support + self.config.resting_height
 
+    def _high_above_stack(self, obs: Observation) -> bool:
+        """Onto a box: fresh detections have the held box's lowest corner more than
+        ``stack_rest_gap`` above the support (mean of the last ``stack_rest_window``).
+
+        False on the floor, and onto a box not seen lately: the other cues decide alone."""
+        cfg = self.config
+        if self.params.onto is None:
+            return False
+        box = self._fresh_held(obs)
+        if box is not None:
+            seen_at = obs.time - box.age
+            if not self._gaps or seen_at > self._gaps[-1][0] + 1e-9:
+                self._gaps.append((seen_at, lowest_corner(box) - self.support))
+        self._gaps = [g for g in self._gaps if obs.time - g[0] <= cfg.fresh]
+        self._gaps = self._gaps[-cfg.stack_rest_window :]
+        if not self._gaps:
+            return False
+        return float(np.mean([gap for _, gap in self._gaps])) > cfg.stack_rest_gap
+
+    def _rests(self, obs: Observation, lagging: bool) -> bool:
+        """The box rests on its support: the hands lag (``lagging``) or the feet are
+        unloaded, and onto a box, it is seen down on it or the unload is firm."""
+        unloaded = self._support_took_load(obs)
+        if not self._high_above_stack(obs):
+            return lagging or unloaded
+        return unloaded and self._unload >= self.config.firm_unload
+
     def _held_lean(self, obs: Observation) -> float | None:
         """The held box's lean along the heading (rad) from a fresh detection, else None."""
         box = self._fresh_held(obs)
@@ -421,9 +466,13 @@ class Place(ManipulationSkill):
         return None if box is None or box.age > self.config.fresh else box
 
     def _reset_load(self) -> None:
-        """Forget the feet's load: it is taken afresh at the start of the next lowering."""
+        """Forget what the last lowering measured (the feet's load, the seen gaps, the extra
+        descent): each is taken afresh in the next."""
         self._load = []
         self._unloaded_since = None
+        self._unload = 0.0
+        self._gaps = []
+        self._extra = 0.0
 
     def _support_took_load(self, obs: Observation) -> bool:
         """The feet carry less than they did early in the lowering: the box rests on something.
@@ -436,7 +485,8 @@ class Place(ManipulationSkill):
         if self.phase == "lower" and self._in_phase(obs) < self.config.load_window:
             self._load.append(total)
             return False
-        if not self._load or total >= float(np.mean(self._load)) - self.config.unload:
+        self._unload = float(np.mean(self._load)) - total if self._load else 0.0
+        if not self._load or self._unload <= self.config.unload:
             self._unloaded_since = None
             return False
         if self._unloaded_since is None:
@@ -480,7 +530,7 @@ class Place(ManipulationSkill):
         clear = posture.hand_z + cfg.clearance
         # The pelvis goes down; the box moves over the target with its bottom clear.
         hands = self._centre_pair(obs, self._hands(centre, yaw, clear, self.grip.squeeze))
-        if self._support_took_load(obs) or self._seen_resting(obs):
+        if self._rests(obs, lagging=False) or self._seen_resting(obs):
             # Already down (it hung lower than measured): let go here; pressing it into the
             # floor, the robot leaned on it and fell forwards when the hands opened.
             self._start_release(obs, centre, yaw)
@@ -494,7 +544,13 @@ class Place(ManipulationSkill):
         centre, yaw = self._target_in_base(obs)
         centre = self._for_hands(centre)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.descend_time))
-        hand_z = posture.hand_z + cfg.clearance * (1 - alpha) - cfg.release_gap
+        high = self._high_above_stack(obs)
+        if alpha >= 1.0 and high:
+            self._extra = min(
+                cfg.extra_descent,
+                self._extra + cfg.extra_descent / cfg.extra_descent_time * SKILL_DT,
+            )
+        hand_z = posture.hand_z + cfg.clearance * (1 - alpha) - cfg.release_gap - self._extra
         hands = self._centre_pair(obs, self._hands(centre, yaw, hand_z, self.grip.squeeze))
         sent = self.servo.command(obs, hands)
         # Resting on its support, the box holds the hands up: they lag the height they were
@@ -504,8 +560,11 @@ class Place(ManipulationSkill):
         last = self._sent or sent
         lag = float(np.mean([obs.diagnostics.hands[s][2] - last[s][2] for s in sent]))
         self._sent = sent
-        resting = (alpha > 0.1 and lag > cfg.contact_lag) or self._support_took_load(obs)
-        if self._in_phase(obs) > cfg.descend_time or resting:
+        resting = self._rests(obs, lagging=alpha > 0.1 and lag > cfg.contact_lag)
+        timed_out = self._in_phase(obs) > cfg.descend_time + (
+            cfg.extra_descent_time if high else 0.0
+        )
+        if timed_out or resting:
             self._start_release(obs, centre, yaw)
         return self._posture(obs, posture, sent, servo=False)
 
@@ -645,6 +704,16 @@ def full_hinge(
     height = min(hands - deep.hand_z, body.nominal_height, max_height)
     pitch = min(deep.base_pitch, max_pitch)
     return dataclasses.replace(deep, base_height=height, base_pitch=pitch, hand_z=hands - height)
+
+
+def lowest_corner(box) -> float:
+    """Height (m) of a perceived box's lowest corner, from its centre, size and up axis.
+
+    Tilted by t, its bottom corner lies (h/2)cos t + (d/2)sin t below the centre; d is
+    taken as its longer horizontal edge, so the corner is never put too high."""
+    uz = float(np.clip(box.up[2], -1.0, 1.0))
+    half = np.asarray(box.size, float) / 2
+    return float(box.pos[2] - half[2] * abs(uz) - max(half[0], half[1]) * math.sqrt(1 - uz * uz))
 
 
 def sideways_midpoint(hands: dict) -> float:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -1039,6 +1040,98 @@ def test_place_tells_the_box_rests_from_the_feet_staying_unloaded():
     assert place._support_took_load(_loaded(1.3, 331.0))  # ... and keeps it, 0.1 s on
     # Without foot force sensors there is no such signal.
     assert not Place()._support_took_load(_obs(1.2))
+
+
+def _held_over(t: float, total: float, bottom: float, up=(0.0, 0.0, 1.0)) -> Observation:
+    """Feet carrying ``total`` N; the held b1 (0.3 m cube) seen fresh, its bottom at ``bottom``."""
+    obs = _loaded(t, total)
+    box = BoxObservation("b1", np.array([0.4, 0.0, bottom + 0.15]), 0.0, np.full(3, 0.3))
+    obs.boxes["b1"] = dataclasses.replace(box, age=0.0, up=up)
+    return obs
+
+
+def _placing_onto_b2(load: float = 360.0) -> Place:
+    """A Place of b1 onto b2 (top at 0.30 m) past its load window, the feet at ``load`` N."""
+    place = Place()
+    place.params = PlaceParams("b1", (0.4, 0.0, 0.0), onto="b2")
+    place.support = 0.30
+    place.phase, place.since = "lower", 0.0
+    for k in range(25):
+        place._support_took_load(_loaded(0.02 * k, load))
+    place.phase = "descend"
+    return place
+
+
+def test_onto_a_box_seen_high_above_it_lag_and_a_small_unload_are_not_resting():
+    place = _placing_onto_b2()
+    # 10 cm up: a 25 N lighter stance (the body coming down) and lagging hands are not a
+    # support (traced: b1 let go 10 cm above b2)
+    for k in range(10):
+        assert not place._rests(_held_over(1.0 + 0.02 * k, 335.0, 0.40), lagging=True)
+    # a firm unload is, at any height
+    for k in range(10):
+        resting = place._rests(_held_over(1.2 + 0.02 * k, 240.0, 0.40), lagging=False)
+    assert resting
+    # seen down on b2 (a 5 mm gap), the same small cues count
+    place = _placing_onto_b2()
+    for k in range(5):
+        place._rests(_held_over(1.0 + 0.02 * k, 360.0, 0.305), lagging=False)
+    assert place._rests(_held_over(1.1, 360.0, 0.305), lagging=True)
+
+
+def test_a_tilted_box_is_judged_by_its_lowest_corner():
+    place = _placing_onto_b2()
+    tilt = math.radians(15.0)
+    up = (math.sin(tilt), 0.0, math.cos(tilt))
+    # its centre-line bottom 4 cm up; tilted 15 deg, a corner is on b2
+    for k in range(5):
+        place._rests(_held_over(1.0 + 0.02 * k, 360.0, 0.34, up), lagging=False)
+    assert place._rests(_held_over(1.1, 360.0, 0.34, up), lagging=True)
+    level = _placing_onto_b2()
+    for k in range(6):
+        assert not level._rests(_held_over(1.0 + 0.02 * k, 360.0, 0.34), lagging=True)
+
+
+def _descend_onto_b2(bottom_above: float, until: float) -> tuple[Place, list[float]]:
+    """Run Place's descent onto b2 with b1 seen ``bottom_above`` m over b2 throughout and
+    the hands where they were sent; the hands' height sent each tick, till ``until`` s."""
+    place = _placing_onto_b2()
+    place.posture = posture_for(0.45)
+    place.phase, place.since = "descend", 0.0
+    hands, heights = {}, []
+    t = 0.0
+    while place.phase == "descend" and t < until:
+        obs = _held_over(t, 360.0, place.support + bottom_above)
+        obs.diagnostics.hands.update(
+            hands or {"left": (0.4, 0.15, 0.0), "right": (0.4, -0.15, 0.0)}
+        )
+        directive = place._phase_descend(obs)
+        hands = dict(directive.hands)
+        heights.append(float(np.mean([z for _, _, z in hands.values()])))
+        t += 0.02
+    return place, heights
+
+
+def test_a_box_still_seen_above_the_stack_is_lowered_further_before_it_is_let_go():
+    place, heights = _descend_onto_b2(0.05, until=10.0)
+    assert place.phase == "release"
+    ticks = len(heights)
+    assert 5.5 < ticks * 0.02 < 6.2  # the descent's 4 s and up to 2 s more
+    planned_end = heights[int(3.3 / 0.02)]
+    assert heights[-1] < planned_end - 0.03  # the hands went on down, 4 cm at most
+    assert heights[-1] > planned_end - 0.045
+    # seen down on b2, the descent ends on time, the hands no lower than planned
+    place, heights = _descend_onto_b2(0.005, until=10.0)
+    assert place.phase == "release"
+    assert 3.9 < len(heights) * 0.02 < 4.2
+    assert min(heights) > heights[int(3.3 / 0.02)] - 0.005
+
+
+def test_on_the_floor_lag_counts_as_resting_whatever_is_seen():
+    place = _placing_onto_b2()
+    place.params = PlaceParams("b1", (0.4, 0.0, 0.0))
+    place.support = 0.0
+    assert place._rests(_held_over(1.0, 360.0, 0.10), lagging=True)
 
 
 def test_a_success_counts_once_the_controller_says_settled():
