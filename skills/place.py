@@ -101,6 +101,13 @@ class PlaceConfig:
     # the descent's time is up, over at most extra_descent_time s
     extra_descent: float = 0.04
     extra_descent_time: float = 2.0
+    # Onto a box, the hands' lag counts while the box is seen high once the hands have
+    # stopped coming down: less than stall_drop (m) over the last stall_time (s).  The box
+    # had met the hips (traced, Hanoi DR seed 1050 at aafdddc: the hip yaw links took 4-13 N
+    # from 2.8 s into the descent; the hands went no lower and, pressed on for 3 s more,
+    # the torso unbent from 0.50 to 0.12 rad and lifted the box 1 cm).
+    stall_drop: float = 0.003
+    stall_time: float = 0.3
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
     # A held box turns with the palms (traced, skill bench floor-move nominal seed 7: as
@@ -202,6 +209,7 @@ class Place(ManipulationSkill):
         self._unload = 0.0  # N the feet's load is below its level early in the lowering
         self._gaps: list[tuple[float, float]] = []  # (detection time, seen gap m) onto a box
         self._extra = 0.0  # m the hands have gone on down past their plan (extra_descent)
+        self._hand_heights: list[tuple[float, float]] = []  # (s, m) measured in the descent
         self.released = False  # the hands have let go of the box (read by the executor)
         self.held_pitch: float | None = None  # palm pitch the box was held at when Place began
         self.levelled = False  # the box has been levelled (once per Place)
@@ -451,9 +459,25 @@ class Place(ManipulationSkill):
         """The box rests on its support: the hands lag (``lagging``) or the feet are
         unloaded, and onto a box, it is seen down on it or the unload is firm."""
         unloaded = self._support_took_load(obs)
+        stalled = self._hands_stalled(obs)
         if not self._high_above_stack(obs):
             return lagging or unloaded
-        return unloaded and self._unload >= self.config.firm_unload
+        return (lagging and stalled) or (unloaded and self._unload >= self.config.firm_unload)
+
+    def _hands_stalled(self, obs: Observation) -> bool:
+        """The measured hands came down less than ``stall_drop`` over the last
+        ``stall_time`` of the descent (they are held up: on a support, or on the body)."""
+        cfg = self.config
+        if self.phase != "descend" or set(obs.diagnostics.hands) != {"left", "right"}:
+            return False
+        now = measured_hand_z(obs)
+        self._hand_heights.append((obs.time, now))
+        since = obs.time - cfg.stall_time - 1e-9
+        self._hand_heights = [h for h in self._hand_heights if h[0] >= since]
+        first_time, first = self._hand_heights[0]
+        if obs.time - first_time < cfg.stall_time - 1e-9:
+            return False  # not yet watched for that long
+        return first - now < cfg.stall_drop
 
     def _held_lean(self, obs: Observation) -> float | None:
         """The held box's lean along the heading (rad) from a fresh detection, else None."""
@@ -473,6 +497,7 @@ class Place(ManipulationSkill):
         self._unload = 0.0
         self._gaps = []
         self._extra = 0.0
+        self._hand_heights = []
 
     def _support_took_load(self, obs: Observation) -> bool:
         """The feet carry less than they did early in the lowering: the box rests on something.

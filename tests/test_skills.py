@@ -1079,6 +1079,21 @@ def test_onto_a_box_seen_high_above_it_lag_and_a_small_unload_are_not_resting():
     assert place._rests(_held_over(1.1, 360.0, 0.305), lagging=True)
 
 
+def test_onto_a_box_seen_high_lagging_hands_that_stopped_coming_down_let_go():
+    def lagging_at(place, t, hand_z):
+        obs = _held_over(t, 360.0, 0.36)  # 6 cm above b2
+        obs.diagnostics.hands.update({"left": (0.4, 0.15, hand_z), "right": (0.4, -0.15, hand_z)})
+        return place._rests(obs, lagging=True)
+
+    # coming down at 2 cm/s: the lag is the hands' tracking, not a support
+    place = _placing_onto_b2()
+    assert not any(lagging_at(place, 1.0 + 0.02 * k, -0.02 - 0.0004 * k) for k in range(40))
+    # held up (on the hips, traced): after 0.3 s without coming down, the lag counts
+    place = _placing_onto_b2()
+    held = [lagging_at(place, 1.0 + 0.02 * k, -0.08) for k in range(20)]
+    assert not any(held[:15]) and all(held[16:])
+
+
 def test_a_tilted_box_is_judged_by_its_lowest_corner():
     place = _placing_onto_b2()
     tilt = math.radians(15.0)
