@@ -107,10 +107,14 @@ class ManipulationSkill(Skill):
         if servo:
             hands = self.servo.command(obs, hands)
         height = posture.base_height
-        # Lowering, the pelvis goes down over a set time: in a hinge no faster than the
-        # hips bend (lowering it first is a squat, and its knees push a box on the floor
-        # away; bending first tips it backwards), in a squat over the config's squat_time.
-        ramp = BEND_LEAD * bend_time(posture) if posture.hinged else self.config.squat_time
+        # Lowering, the pelvis goes down over a set time: in a hinge, arriving when the hips
+        # have bent the config's bend_lead share of the way (lowering it first is a squat,
+        # and its knees push a box on the floor away; bending first tips it backwards), in
+        # a squat over the config's squat_time.
+        if posture.hinged:
+            ramp = self.config.bend_lead * bend_time(posture)
+        else:
+            ramp = self.config.squat_time
         if self.phase == "lower" and ramp > 0.0:
             share = min(1.0, self._in_phase(obs) / ramp)
             height = self.body.nominal_height + share * (height - self.body.nominal_height)
@@ -124,9 +128,6 @@ class ManipulationSkill(Skill):
 
 
 BEND_RATE = 0.6  # rad/s the controller pitches the torso at (WBCConfig.pitch_rate)
-# the pelvis is down when the hips have bent this share of the way; measured on 6 floor
-# pickups: 1.0 (in step) fell twice, 0.5 fell none (lowering it at once pushed the box away)
-BEND_LEAD = 0.5
 
 
 def bend_time(posture: Posture) -> float:

@@ -79,6 +79,9 @@ class PickupConfig:
     # 1 s; traced, Hanoi seed 1003: squatting that fast to 0.52 m for a stack's middle box,
     # the G1 fell over backwards before its hands reached the box)
     squat_time: float = 2.0
+    # share of the hip bend after which the pelvis is down in a hinge; measured on 6 floor
+    # pickups: 1.0 (in step) fell twice, 0.5 fell none (lowering it at once pushed the box away)
+    bend_lead: float = 0.5
     # m, lowest pelvis height to squat to (0: the body's limit); lower, the knees come
     # forward onto the box below (skill bench carry-middle, b2 off b3: at the G1's
     # 0.515 m 3 of 6 nominal trials fell as they squatted; at 0.62 m 6 of 6 nominal and

@@ -142,6 +142,11 @@ class PlaceConfig:
     hinge_pitch_max: float = 1.40
     squat_time: float = 0.0  # s over which the pelvis goes down into a squat (0: the
     # controller's own ramp; a slower one is measured for Pickup only)
+    # Share of the hip bend after which the pelvis is down in the floor hinge.  At Pickup's
+    # 0.5, the legs bent while the torso still pitched, and a knee came up under a held box
+    # hanging low (144 N, then the DCM ran forwards and the G1 fell: Hanoi DR seed 1054 at
+    # e47153e); in step with the bend (1.0) it set the box down and went on.
+    bend_lead: float = 1.0
     descend_time: float = 4.0  # s to set the box down
     release_time: float = 1.0  # s to open the hands
     withdraw_time: float = 2.0  # s to draw the open hands back
