@@ -106,8 +106,11 @@ class PlaceConfig:
     # had met the hips (traced, Hanoi DR seed 1050 at aafdddc: the hip yaw links took 4-13 N
     # from 2.8 s into the descent; the hands went no lower and, pressed on for 3 s more,
     # the torso unbent from 0.50 to 0.12 rad and lifted the box 1 cm).
+    # Only once they have come down stall_start (m) in the descent: at its start they have
+    # not begun to (Hanoi nominal seed 1050 at 3dd996d: let go 0.32 s in, 8.6 cm up).
     stall_drop: float = 0.003
     stall_time: float = 0.3
+    stall_start: float = 0.01
     resting_height: float = 0.01  # m; a box seen with its bottom this close is down
     lower_time: float = 3.5  # s to lower the body and bring the box over the target
     # A held box turns with the palms (traced, skill bench floor-move nominal seed 7: as
@@ -215,6 +218,7 @@ class Place(ManipulationSkill):
         self._gaps: list[tuple[float, float]] = []  # (detection time, seen gap m) onto a box
         self._extra = 0.0  # m the hands have gone on down past their plan (extra_descent)
         self._hand_heights: list[tuple[float, float]] = []  # (s, m) measured in the descent
+        self._descent_top: float | None = None  # m; the measured hands as the descent began
         self.released = False  # the hands have let go of the box (read by the executor)
         self.held_pitch: float | None = None  # palm pitch the box was held at when Place began
         self.levelled = False  # the box has been levelled (once per Place)
@@ -470,18 +474,23 @@ class Place(ManipulationSkill):
         return (lagging and stalled) or (unloaded and self._unload >= self.config.firm_unload)
 
     def _hands_stalled(self, obs: Observation) -> bool:
-        """The measured hands came down less than ``stall_drop`` over the last
-        ``stall_time`` of the descent (they are held up: on a support, or on the body)."""
+        """The measured hands, having come down ``stall_start`` in the descent, came down
+        less than ``stall_drop`` over its last ``stall_time`` (held up: on a support, or on
+        the body)."""
         cfg = self.config
         if self.phase != "descend" or set(obs.diagnostics.hands) != {"left", "right"}:
             return False
         now = measured_hand_z(obs)
+        if self._descent_top is None:
+            self._descent_top = now
         self._hand_heights.append((obs.time, now))
         since = obs.time - cfg.stall_time - 1e-9
         self._hand_heights = [h for h in self._hand_heights if h[0] >= since]
         first_time, first = self._hand_heights[0]
         if obs.time - first_time < cfg.stall_time - 1e-9:
             return False  # not yet watched for that long
+        if self._descent_top - now < cfg.stall_start:
+            return False  # not yet come down
         return first - now < cfg.stall_drop
 
     def _held_lean(self, obs: Observation) -> float | None:
@@ -503,6 +512,7 @@ class Place(ManipulationSkill):
         self._gaps = []
         self._extra = 0.0
         self._hand_heights = []
+        self._descent_top = None
 
     def _support_took_load(self, obs: Observation) -> bool:
         """The feet carry less than they did early in the lowering: the box rests on something.

@@ -1088,9 +1088,13 @@ def test_onto_a_box_seen_high_lagging_hands_that_stopped_coming_down_let_go():
     # coming down at 2 cm/s: the lag is the hands' tracking, not a support
     place = _placing_onto_b2()
     assert not any(lagging_at(place, 1.0 + 0.02 * k, -0.02 - 0.0004 * k) for k in range(40))
-    # held up (on the hips, traced): after 0.3 s without coming down, the lag counts
+    # not yet come down at the descent's start: no stall (traced: let go 8.6 cm up)
     place = _placing_onto_b2()
-    held = [lagging_at(place, 1.0 + 0.02 * k, -0.08) for k in range(20)]
+    assert not any(lagging_at(place, 1.0 + 0.02 * k, -0.02) for k in range(20))
+    # held up (on the hips, traced) after coming down 6 cm: 0.3 s on, the lag counts
+    place = _placing_onto_b2()
+    assert not any(lagging_at(place, 1.0 + 0.02 * k, -0.02 - 0.004 * k) for k in range(15))
+    held = [lagging_at(place, 1.3 + 0.02 * k, -0.08) for k in range(20)]
     assert not any(held[:15]) and all(held[16:])
 
 
