@@ -472,7 +472,7 @@ def run_benchmark(
 
     ``command`` is recorded as the command line (default: the ``python -m`` form of ``argv``).
     """
-    from hanoi_tamp.errors import BadInputError
+    from hanoi_tamp.errors import BadInputError, RunInterruptedError
     from hanoi_tamp.planning.planners import get_planner
     from hanoi_tamp.world.contact_solver import get_contact_solver
 
@@ -500,6 +500,7 @@ def run_benchmark(
         console,
         status=running_status,
         runner=runner,
+        partial_on_interrupt=True,
     )
     summary = summarize(outcome.records, settings)
     result = {
@@ -518,6 +519,12 @@ def run_benchmark(
         outcome.log,
         notes=[f"plots: {', '.join(str(p) for p in plots)}"],
     )
+    if outcome.interrupted:
+        raise RunInterruptedError(
+            f"interrupted with {outcome.missing} of {len(todo)} episodes unfinished; "
+            f"{out_dir / 'summary.json'} covers the other {len(outcome.records)}; "
+            "run the same command again to resume"
+        )
     return result
 
 

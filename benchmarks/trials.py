@@ -13,16 +13,19 @@ goes on.  The summary JSON starts with a provenance header.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import math
 import multiprocessing
 import os
 import platform
+import signal
 import statistics
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
@@ -238,8 +241,12 @@ def run_all(
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(min(workers, len(trials)), mp_context=context) as pool:
             futures = [pool.submit(worker, t, settings) for t in trials]
-            for future in as_completed(futures):
-                done(future.result())
+            try:
+                for future in as_completed(futures):
+                    done(future.result())
+            except KeyboardInterrupt:
+                stop_workers(pool)
+                raise
     else:
         for trial in trials:
             done(run_one(trial, settings))
@@ -248,22 +255,57 @@ def run_all(
     return done.records
 
 
+def stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Drop the queued trials and end the running ones (their records are not written).
+
+    ``shutdown`` alone lets every running trial finish first: an episode takes minutes.
+    """
+    # The executor has no public way to end its workers before Python 3.14; shutdown
+    # forgets them, so they are taken first.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+
+
+@contextlib.contextmanager
+def sigterm_interrupts() -> Iterator[None]:
+    """Inside: SIGTERM (``kill``) stops the run the way Ctrl-C does."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set from the main thread
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    before = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
 @dataclass
 class Outcome:
-    """A resumed run: a record per trial asked for (in order), and what was run or reused."""
+    """A resumed run: a record per finished trial asked for (in order), and what was run or
+    reused.  ``missing`` trials had not finished when an interrupted run stopped."""
 
     records: list[dict]
     run: int
     reused: int
     started: float  # time.time() when the run began
     log: Path
+    missing: int = 0
+    interrupted: bool = False
 
     def report(self) -> dict:
-        """The summary JSON's run fields: wall time, trials run and reused, errors."""
+        """The summary JSON's run fields: wall time, trials run, reused and missing, errors."""
         return {
             "wall_seconds": time.time() - self.started,
             "trials_run": self.run,
             "trials_reused": self.reused,
+            "trials_missing": self.missing,
+            "interrupted": self.interrupted,
             "errors": [
                 {"key": r["key"], "error": r["error"]} for r in self.records if r.get("error")
             ],
@@ -280,11 +322,14 @@ def run_resumable(
     serial: Callable[[Any], bool] | None = None,
     status: Callable[[list[dict]], str] | None = None,
     runner: Callable[..., list[dict]] | None = None,
+    partial_on_interrupt: bool = False,
 ) -> Outcome:
     """Run the ``trials`` not yet in ``<out_dir>/trials.jsonl`` with a progress bar.
 
     Trials for which ``serial`` is true run last, one at a time, in this process.
     ``runner`` replaces :func:`run_all` (same arguments), e.g. to run on a cluster.
+    ``partial_on_interrupt``: Ctrl-C or SIGTERM ends the run with the trials finished so
+    far (``Outcome.interrupted``) instead of raising ``KeyboardInterrupt``.
     """
     log = TrialLog(out_dir / "trials.jsonl")
     finished = load_finished(log.path, settings)
@@ -296,11 +341,29 @@ def run_resumable(
     alone = [t for t in todo if serial is not None and serial(t)]
     pooled = [t for t in todo if not (serial is not None and serial(t))]
     started = time.time()
-    with Progress(console=console, transient=True) as progress:
-        new = (runner or run_all)(pooled, settings, workers, log, progress, run_one, alone, status)
+    interrupted = False
+    guard = sigterm_interrupts() if partial_on_interrupt else contextlib.nullcontext()
+    try:
+        with guard, Progress(console=console, transient=True) as progress:
+            new = (runner or run_all)(
+                pooled, settings, workers, log, progress, run_one, alone, status
+            )
+    except KeyboardInterrupt:
+        if not partial_on_interrupt:
+            raise
+        interrupted = True
+        # What finished before the interrupt is in the log (the runner's list is lost).
+        new = [r for k, r in load_finished(log.path, settings).items() if k not in finished]
     by_key = finished | {r["key"]: r for r in new}
+    records = [by_key[t.key] for t in trials if t.key in by_key]
     return Outcome(
-        [by_key[t.key] for t in trials], len(new), len(trials) - len(todo), started, log.path
+        records,
+        len(new),
+        len(trials) - len(todo),
+        started,
+        log.path,
+        missing=len(trials) - len(records),
+        interrupted=interrupted,
     )
 
 

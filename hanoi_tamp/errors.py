@@ -50,3 +50,9 @@ class InvalidPlanError(HanoiTampError):
     """A plan that parses but does not reach the goal from the initial state."""
 
     exit_code = 4
+
+
+class RunInterruptedError(HanoiTampError):
+    """A long run stopped by Ctrl-C or SIGTERM; what finished was kept (the shell's 130)."""
+
+    exit_code = 130

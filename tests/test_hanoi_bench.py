@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import time
+from dataclasses import dataclass
 
 import pytest
 from conftest import invoke, one_error_line
@@ -99,6 +101,61 @@ def test_an_interrupted_run_resumes_and_keeps_every_trace(tmp_path):
     assert again_summary["results"] == again["results"]
     # Other settings are other results: nothing is reused for them.
     assert _run(tmp_path, 1, planner="recursion")["trials_reused"] == 0
+
+
+def test_ctrl_c_keeps_a_summary_of_the_finished_episodes_and_resumes(tmp_path, monkeypatch):
+    from hanoi_tamp.errors import RunInterruptedError
+
+    play = hb.run_episode_trial
+
+    def interrupted_at_the_third(episode, settings):
+        if episode.index == 2:
+            raise KeyboardInterrupt  # what Ctrl-C raises in the middle of an episode
+        return play(episode, settings)
+
+    monkeypatch.setattr(hb, "run_episode_trial", interrupted_at_the_third)
+    with pytest.raises(RunInterruptedError, match="2 of 4 episodes unfinished"):
+        _run(tmp_path, 4)
+    partial = json.loads((tmp_path / "summary.json").read_text())
+    assert partial["interrupted"] and partial["trials_missing"] == 2
+    assert partial["results"]["nominal"]["episodes"] == 2
+    monkeypatch.setattr(hb, "run_episode_trial", play)
+    done = _run(tmp_path, 4)
+    assert (done["trials_reused"], done["trials_run"], done["trials_missing"]) == (2, 2, 0)
+    assert not done["interrupted"] and done["results"]["nominal"]["episodes"] == 4
+
+
+@dataclass(frozen=True)
+class Nap:
+    """A trial that sleeps (spawned workers import it and its runner from here)."""
+
+    seconds: float
+
+    @property
+    def key(self) -> str:
+        return f"nap/{self.seconds}"
+
+
+def _sleep_for(trial: Nap, settings) -> dict:
+    time.sleep(trial.seconds)
+    return {"key": trial.key}
+
+
+def test_an_interrupt_ends_the_running_workers_and_writes_none_of_their_trials(tmp_path):
+    from benchmarks import trials
+
+    def interrupt_after_the_first(records):
+        raise KeyboardInterrupt  # Ctrl-C while the main process handles a finished trial
+
+    console = Console(quiet=True)
+    naps = [Nap(0.0), Nap(600.0), Nap(600.0)]
+    with pytest.raises(KeyboardInterrupt):
+        trials.run_resumable(
+            naps, None, tmp_path, 2, _sleep_for, console, status=interrupt_after_the_first
+        )
+    # The 600 s naps were ended, not waited for, and never logged.
+    lines = (tmp_path / "trials.jsonl").read_text().splitlines()
+    assert [json.loads(line)["key"] for line in lines] == ["nap/0.0"]
 
 
 def test_looking_around_is_no_plan_step():

@@ -64,6 +64,9 @@ def hanoi_command(
 ) -> None:
     """Run (or resume) the Humanoid Hanoi benchmark; write summary.json, plots and traces.
 
+    Ctrl-C or SIGTERM stops it with a summary of the finished episodes (exit code 130);
+    the same command again resumes.
+
     Example: hanoi-tamp bench hanoi --episodes 100 --both --out runs/hanoi
     """
     with user_errors():
