@@ -172,16 +172,22 @@ def same_settings(record: dict, settings) -> bool:
 
 
 class TrialLog:
-    """Appends one JSON line per finished trial, so a killed run loses only running trials."""
+    """Appends one JSON line per finished trial, so a killed run loses only running trials.
 
-    def __init__(self, path: Path):
-        self.path = path
+    ``code`` (see :func:`code_stamp`) is added to each record: a run resumed in a later
+    session may run its remaining trials on other code, and the summary says so.
+    """
+
+    def __init__(self, path: Path, code: dict | None = None):
+        self.path, self.code = path, code
         path.parent.mkdir(parents=True, exist_ok=True)
         if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
             with path.open("a") as f:
                 f.write("\n")  # end a torn last line so the next record starts clean
 
     def append(self, record: dict) -> None:
+        if self.code is not None:
+            record.setdefault("code", self.code)
         with self.path.open("a") as f:
             f.write(json.dumps(record) + "\n")
 
@@ -299,13 +305,15 @@ class Outcome:
     interrupted: bool = False
 
     def report(self) -> dict:
-        """The summary JSON's run fields: wall time, trials run, reused and missing, errors."""
+        """The summary JSON's run fields: wall time, trials run, reused and missing, the
+        code they ran on, errors."""
         return {
             "wall_seconds": time.time() - self.started,
             "trials_run": self.run,
             "trials_reused": self.reused,
             "trials_missing": self.missing,
             "interrupted": self.interrupted,
+            "trials_by_code": trials_by_code(self.records),
             "errors": [
                 {"key": r["key"], "error": r["error"]} for r in self.records if r.get("error")
             ],
@@ -331,13 +339,19 @@ def run_resumable(
     ``partial_on_interrupt``: Ctrl-C or SIGTERM ends the run with the trials finished so
     far (``Outcome.interrupted``) instead of raising ``KeyboardInterrupt``.
     """
-    log = TrialLog(out_dir / "trials.jsonl")
+    log = TrialLog(out_dir / "trials.jsonl", code_stamp())
     finished = load_finished(log.path, settings)
     todo = [t for t in trials if t.key not in finished]
     console.print(
         f"{len(trials)} trials, {len(trials) - len(todo)} already in {log.path}, "
         f"{len(todo)} to run on {workers} workers"
     )
+    earlier = set(trials_by_code(finished.values()))
+    if todo and earlier - {code_label(log.code)}:
+        console.print(
+            f"[yellow]note: the {len(finished)} finished trials ran on "
+            f"{', '.join(sorted(earlier))}; the rest run on {code_label(log.code)}"
+        )
     alone = [t for t in todo if serial is not None and serial(t)]
     pooled = [t for t in todo if not (serial is not None and serial(t))]
     started = time.time()
@@ -387,6 +401,31 @@ def git_state() -> dict:
     except (OSError, subprocess.CalledProcessError):
         return {"commit": None, "modified": None}
     return {"commit": commit, "modified": [line[3:] for line in dirty]}
+
+
+def code_stamp() -> dict:
+    """What a trial record says about the code it ran on: the commit, and whether files
+    differed from it."""
+    state = git_state()
+    # Results appended to a committed trials.jsonl do not change the code
+    changed = [f for f in state["modified"] or () if not f.startswith("benchmarks/results/")]
+    return {"commit": state["commit"], "modified": bool(changed)}
+
+
+def code_label(code: dict | None) -> str:
+    """``code`` as a short label: the commit's first 7 digits, ``+modified`` if dirty."""
+    if not code or not code.get("commit"):
+        return "unrecorded"
+    return code["commit"][:7] + ("+modified" if code.get("modified") else "")
+
+
+def trials_by_code(records) -> dict[str, int]:
+    """How many of ``records`` ran on each code state (see :func:`code_label`)."""
+    counts: dict[str, int] = {}
+    for record in records:
+        label = code_label(record.get("code"))
+        counts[label] = counts.get(label, 0) + 1
+    return counts
 
 
 # The numerical packages a trial's result depends on besides mujoco: episodes are

@@ -125,6 +125,20 @@ def test_ctrl_c_keeps_a_summary_of_the_finished_episodes_and_resumes(tmp_path, m
     assert not done["interrupted"] and done["results"]["nominal"]["episodes"] == 4
 
 
+def test_a_run_resumed_on_other_code_says_which_episodes_ran_on_which(tmp_path):
+    from benchmarks import trials
+
+    _run(tmp_path, 1)
+    log = tmp_path / "trials.jsonl"
+    record = json.loads(log.read_text())
+    here = trials.code_label(record["code"])
+    record["code"] = {"commit": "0123456789" * 4, "modified": True}  # an earlier session's
+    log.write_text(json.dumps(record) + "\n")
+    resumed = _run(tmp_path, 3)
+    assert resumed["trials_by_code"] == {"0123456+modified": 1, here: 2}
+    assert trials.code_label(None) == "unrecorded"
+
+
 @dataclass(frozen=True)
 class Nap:
     """A trial that sleeps (spawned workers import it and its runner from here)."""
