@@ -245,7 +245,12 @@ def run_all(
     if workers > 1 and len(trials) > 1:
         worker = importable(run_one)
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(min(workers, len(trials)), mp_context=context) as pool:
+        with ProcessPoolExecutor(
+            min(workers, len(trials)),
+            mp_context=context,
+            initializer=exit_with_parent,
+            initargs=(os.getpid(),),
+        ) as pool:
             futures = [pool.submit(worker, t, settings) for t in trials]
             try:
                 for future in as_completed(futures):
@@ -259,6 +264,21 @@ def run_all(
     for trial in serial:
         done(run_one(trial, settings))
     return done.records
+
+
+def exit_with_parent(parent: int, period: float = 1.0) -> None:
+    """In a worker: end this process once ``parent`` (the run's process) is gone.
+
+    A killed run's workers otherwise go on with the trials already handed to them and write
+    their traces into the directory a resumed run is using (seen: a torn trace).
+    """
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def stop_workers(pool: ProcessPoolExecutor) -> None:

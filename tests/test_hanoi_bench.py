@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 from conftest import invoke, one_error_line
@@ -170,6 +174,49 @@ def test_an_interrupt_ends_the_running_workers_and_writes_none_of_their_trials(t
     # The 600 s naps were ended, not waited for, and never logged.
     lines = (tmp_path / "trials.jsonl").read_text().splitlines()
     assert [json.loads(line)["key"] for line in lines] == ["nap/0.0"]
+
+
+def _note_pid_and_sleep(trial: Nap, settings: str) -> dict:
+    (Path(settings) / f"{os.getpid()}.pid").touch()
+    time.sleep(trial.seconds)
+    return {"key": trial.key}
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"  # a zombie has exited (nobody may reap it in a container)
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_the_workers_of_a_killed_run_end_with_it(tmp_path):
+    script = (
+        "import sys; sys.path[:0] = [sys.argv[1], sys.argv[2]]\n"
+        "from rich.progress import Progress\n"
+        "from benchmarks import trials\n"
+        "import test_hanoi_bench as t\n"
+        "log = trials.TrialLog(trials.Path(sys.argv[3]) / 'trials.jsonl')\n"
+        "naps = [t.Nap(600.0), t.Nap(601.0)]\n"
+        "trials.run_all(naps, sys.argv[3], 2, log, Progress(), t._note_pid_and_sleep)\n"
+    )
+    here = Path(__file__).resolve().parent
+    args = [sys.executable, "-c", script, str(here), str(here.parent), str(tmp_path)]
+    run = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 120
+        while len(list(tmp_path.glob("*.pid"))) < 2 and time.time() < deadline:
+            time.sleep(0.2)
+        workers = [int(p.stem) for p in tmp_path.glob("*.pid")]
+        assert len(workers) == 2 and all(_running(pid) for pid in workers)
+    finally:
+        run.kill()  # SIGKILL: no handler in the run gets to end its workers
+        run.wait()
+    deadline = time.time() + 20
+    while any(_running(pid) for pid in workers) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not any(_running(pid) for pid in workers)
 
 
 def test_looking_around_is_no_plan_step():
