@@ -25,6 +25,7 @@ import statistics
 import sys
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import MISSING, asdict, dataclass, fields
@@ -441,11 +442,7 @@ def code_label(code: dict | None) -> str:
 
 def trials_by_code(records) -> dict[str, int]:
     """How many of ``records`` ran on each code state (see :func:`code_label`)."""
-    counts: dict[str, int] = {}
-    for record in records:
-        label = code_label(record.get("code"))
-        counts[label] = counts.get(label, 0) + 1
-    return counts
+    return dict(Counter(code_label(record.get("code")) for record in records))
 
 
 # The numerical packages a trial's result depends on besides mujoco: episodes are
