@@ -30,6 +30,7 @@ from skills.grip import (
 )
 from skills.manipulation import ManipulationSkill
 from skills.reach import Posture, ReachError, posture_for
+from skills.stance import StancePoint
 from skills.standoff import stack_depth, standoff_distance
 from wbc.directive import Directive, DirectiveLimits
 
@@ -225,6 +226,10 @@ class Place(ManipulationSkill):
         self.lift = 0.0  # m above the carry height the box was held when Place began
         self._centre_integral = 0.0  # m; the pair servo's integral (see centre_ki)
         self.release_at: tuple | None = None  # (hands' centre, yaw, hand height) at release
+        # The target as lowering began, and the hands' centre at release, held to the feet
+        # (see skills.stance); None: read through the believed base pose instead
+        self._held_target: StancePoint | None = None
+        self._held_release: StancePoint | None = None
 
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
@@ -237,6 +242,7 @@ class Place(ManipulationSkill):
         self.levelled = False
         self._centre_integral = 0.0
         self.release_at = None
+        self._held_target = self._held_release = None
         self._enter("plan", obs)
 
     @property
@@ -258,6 +264,17 @@ class Place(ManipulationSkill):
         return self._run_phase(obs)
 
     # --- geometry -------------------------------------------------------------------
+    def _target_now(self, obs: Observation) -> tuple[np.ndarray, float]:
+        """The target in this tick's base frame: held to the feet once lowering began."""
+        held = None if self._held_target is None else self._held_target.in_base(obs)
+        return held if held is not None else self._target_in_base(obs)
+
+    def _release_now(self, obs: Observation) -> tuple[np.ndarray, float, float]:
+        """Where the hands let go (centre, yaw, hand height) in this tick's base frame."""
+        centre, yaw, hand_z = self.release_at
+        held = None if self._held_release is None else self._held_release.in_base(obs)
+        return (centre, yaw, hand_z) if held is None else (*held, hand_z)
+
     def _target_in_base(self, obs: Observation) -> tuple[np.ndarray, float]:
         """The box's target centre (base frame, z above the floor) and yaw offset."""
         x, y, yaw = self.params.location
@@ -362,6 +379,8 @@ class Place(ManipulationSkill):
             self.levelled = True
             self._enter("level", obs)
             return self.hold_directive(obs)
+        # From here the feet stay put: the target is held to them, not to the pelvis
+        self._held_target = StancePoint.capture(obs, *self._target_in_base(obs))
         self._enter("lower", obs)
         return self._phase_lower(obs)
 
@@ -565,7 +584,7 @@ class Place(ManipulationSkill):
     def _phase_lower(self, obs: Observation) -> Directive:
         cfg, posture = self.config, self.posture
         self._track_box(obs)
-        centre, yaw = self._target_in_base(obs)
+        centre, yaw = self._target_now(obs)
         centre = self._for_hands(centre)
         clear = posture.hand_z + cfg.clearance
         # The pelvis goes down; the box moves over the target with its bottom clear.
@@ -581,7 +600,7 @@ class Place(ManipulationSkill):
     def _phase_descend(self, obs: Observation) -> Directive:
         cfg, posture = self.config, self.posture
         self._track_box(obs)
-        centre, yaw = self._target_in_base(obs)
+        centre, yaw = self._target_now(obs)
         centre = self._for_hands(centre)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.descend_time))
         high = self._high_above_stack(obs)
@@ -624,6 +643,7 @@ class Place(ManipulationSkill):
             centre = np.array(centre, dtype=float)
             centre[1] = sideways_midpoint(hands)
         self.release_at = (centre, yaw, measured_hand_z(obs))
+        self._held_release = StancePoint.capture(obs, centre, yaw)
         diag = obs.diagnostics
         # No lower and no further bent over than the body is now.
         self.posture = dataclasses.replace(
@@ -635,7 +655,7 @@ class Place(ManipulationSkill):
     def _phase_release(self, obs: Observation) -> Directive:
         cfg = self.config
         self.released = True
-        centre, yaw, hand_z = self.release_at
+        centre, yaw, hand_z = self._release_now(obs)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.release_time))
         margin = open_margin(self.grip, self.posture.hinged)
         inset = self.grip.squeeze + alpha * (-margin - self.grip.squeeze)
@@ -648,7 +668,7 @@ class Place(ManipulationSkill):
 
     def _phase_withdraw(self, obs: Observation) -> Directive:
         cfg = self.config
-        centre, yaw, hand_z = self.release_at
+        centre, yaw, hand_z = self._release_now(obs)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.withdraw_time))
         # Straight back, level: the open hands slide off the box's sides without lifting it.
         # Hands drawn in for a box ahead of them end where they would have from the

@@ -30,6 +30,7 @@ from skills.routing import (
     route_clearance,
     segment_distance,
 )
+from skills.stance import StancePoint
 from skills.standoff import (
     FLOOR_ARRIVAL_MARGIN,
     approach_yaw,
@@ -43,11 +44,13 @@ from wbc.directive import Directive
 from wbc.signals import Proprioception
 
 
-def _obs(t=0.0, pose=(0.0, 0.0, 0.0), boxes=None, obstacles=None, hands=None) -> Observation:
+def _obs(
+    t=0.0, pose=(0.0, 0.0, 0.0), boxes=None, obstacles=None, hands=None, feet=None
+) -> Observation:
     proprio = Proprioception(
         t, np.zeros(29), np.zeros(29), np.array([1.0, 0, 0, 0]), *[np.zeros(3)] * 2
     )
-    diag = Diagnostics(hands=hands or {})
+    diag = Diagnostics(hands=hands or {}, feet=feet or {})
     return Observation(t, proprio, diag, pose, 0.75, boxes or {}, {}, obstacles or [])
 
 
@@ -835,6 +838,53 @@ def test_place_on_the_floor_leaves_the_held_pair_where_the_hinge_holds_it():
     for k in range(1, 40):
         mid, _ = _pair(place.step(_obs(0.02 * k, boxes={"b1": held}, hands=hands)))
         assert mid == pytest.approx(-0.05, abs=0.002)
+
+
+def test_a_stance_point_stays_on_the_floor_as_the_pelvis_moves_and_turns():
+    feet = {"left": np.array([0.0, 0.1, -0.75]), "right": np.array([0.0, -0.1, -0.75])}
+    held = StancePoint.capture(_obs(feet=feet), np.array([0.4, 0.05, 0.2]), 0.1)
+    # The pelvis 5 cm forwards and turned 0.1 rad left over the same feet
+    turn, ahead = 0.1, 0.05
+    c, s = math.cos(-turn), math.sin(-turn)
+    moved = {
+        side: np.array([c * (f[0] - ahead) - s * f[1], s * (f[0] - ahead) + c * f[1], f[2]])
+        for side, f in feet.items()
+    }
+    point, yaw = held.in_base(_obs(feet=moved))
+    x, y = 0.4 - ahead, 0.05
+    assert point == pytest.approx([c * x - s * y, s * x + c * y, 0.2])
+    assert yaw == pytest.approx(0.1 - turn)
+    assert StancePoint.capture(_obs(), np.zeros(3), 0.0) is None  # no feet reported
+    # A foot that stepped no longer marks the floor it marked
+    stepped = {**feet, "left": feet["left"] + np.array([0.12, 0.0, 0.0])}
+    assert held.in_base(_obs(feet=stepped)) is None
+
+
+def test_place_holds_its_target_to_the_feet_while_lowering():
+    # Traced (Hanoi DR seed 2039): 1.5 s into lowering the large box to the floor, a tower
+    # tag moved the believed pose 6 cm; through it the target came 6 cm nearer, the hands
+    # drew the box back, the pelvis swayed forwards to balance it (drawing the target in
+    # further) and the box came down on a knee.  Held to the feet, a jump of the belief
+    # leaves the hands where they were; a sway of the pelvis moves them back by as much.
+    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
+    feet = {"left": np.array([0.0, 0.1, -0.75]), "right": np.array([0.0, -0.1, -0.75])}
+
+    def seen(t, jump=0.0, sway=0.0):
+        # the held box is seen where the hands hold it, relative to the believed pose
+        box = BoxObservation("b1", np.array([0.4 + jump + sway, 0, 0.85]), 0.0, np.full(3, 0.28))
+        over = {side: f - np.array([sway, 0.0, 0.0]) for side, f in feet.items()}
+        return _obs(t, (jump + sway, 0.0, 0.0), {"b1": box}, hands=hands, feet=over)
+
+    def hands_x(directive):
+        return float(np.mean([hand[0] for hand in directive.hands.values()]))
+
+    place = Place()
+    place.start(seen(0.0), PlaceParams("b1", (0.4, 0.0, 0.0)))
+    place.step(seen(0.0))
+    assert place.phase == "lower"
+    before = hands_x(place.step(seen(0.2)))
+    assert hands_x(place.step(seen(0.22, jump=-0.06))) == pytest.approx(before, abs=1e-9)
+    assert hands_x(place.step(seen(0.24, sway=0.05))) == pytest.approx(before - 0.05, abs=1e-9)
 
 
 def test_place_opens_the_hands_about_the_box_where_they_hold_it():

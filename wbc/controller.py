@@ -35,6 +35,9 @@ class Diagnostics:
     tracking: dict[str, float] = field(default_factory=dict)  # task -> error norm
     # measured hand points in the directive's base frame (from the joint encoders), m
     hands: dict[str, np.ndarray] = field(default_factory=dict)
+    # measured sole centres in the same frame: while the robot stands, a point fixed to
+    # the floor stays fixed to them, however the pelvis sways or its estimate jumps
+    feet: dict[str, np.ndarray] = field(default_factory=dict)
     # measured pitch of each hand's long axis below horizontal (the directive's ``palms``
     # pitch), rad
     palm_pitch: dict[str, float] = field(default_factory=dict)

@@ -373,9 +373,12 @@ class ModelBasedWBC(WholeBodyController):
         c, s = np.cos(self.heading), np.sin(self.heading)
         return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
+    def _in_base(self, point: np.ndarray) -> np.ndarray:
+        """A world point (from kinematics) in the directive's base frame."""
+        return self._heading_rotation().T @ (point - self.estimator.state.pos)
+
     def _hand_in_base(self, side: str) -> np.ndarray:
-        base = self.estimator.state.pos
-        return self._heading_rotation().T @ (self.robot.hand_point(side) - base)
+        return self._in_base(self.robot.hand_point(side))
 
     def _palm_pitch(self, side: str) -> float:
         """The measured pitch of a hand's long axis below horizontal (as in ``palms``)."""
@@ -628,7 +631,8 @@ class ModelBasedWBC(WholeBodyController):
             base_height=float(base_z),
             torso_pitch=self._pitch_of(robot.torso),
             base_velocity=state.vel.copy(),
-            hands={side: self._hand_in_base(side) for side in ("left", "right")},
+            hands={side: self._hand_in_base(side) for side in SIDES},
+            feet={side: self._in_base(robot.sole(side)) for side in SIDES},
             palm_pitch={side: self._palm_pitch(side) for side in ("left", "right")},
         )
         if solution is None:
