@@ -46,6 +46,7 @@ class PlaceConfig:
 
     lateral_slack: float = 0.08  # m of sideways target offset the hands make up
     forward_slack: float = 0.06  # m closer than the standoff the hands make up
+    floor_toe_clearance: float = 0.08  # m at least from the toes to a floor target's near face
     reach_margin: float = 0.02  # m short of the hands' reach the target must be
     clearance: float = 0.08  # m between the box's bottom and the support while moving over
     release_gap: float = 0.005  # m above the support at release
@@ -357,6 +358,14 @@ class Place(ManipulationSkill):
         # an approach to the box's standoff left it there, eight replans in a row).
         hands_x = centre[0] + self.hands_ahead
         too_close = hands_x < distance - cfg.forward_slack
+        if floor and self.approach is None:
+            # The knees come forwards as the hips bend: a box set down near the toes meets
+            # them, however near the hands may work (traced, Hanoi DR seed 2057 at 15339b1:
+            # the large box's target 0.36 m ahead, 5.5 cm beyond the toes, within the
+            # slack; it came down on both knees and the G1 fell forwards).  The approach
+            # aims at the standoff's full clearance.
+            near_face = float(centre[0]) - depth / 2
+            too_close |= near_face < self.body.toe_reach + cfg.floor_toe_clearance
         # After an approach, whatever the hands reach will do: it stops within its tolerance
         # of the standoff, which on the floor is that margin short of the reach (measured,
         # pickup-floor bench: 3 of 20 places gave up 0.5-1.8 cm beyond the margin).

@@ -28,6 +28,7 @@ PLACE_FLOOR_TOE_CLEARANCE = 0.12
 # steps at its end pushed the box in 6 of 6 traced Hanoi falls (0.5-5 cm, 2-16°): the
 # toes are 5 cm from it there, within the arrival tolerance and the far view's error
 FLOOR_ARRIVAL_MARGIN = 0.07
+PLACE_REACH_MARGIN = 0.02  # m a floor standoff for placing stays short of the hinge's reach
 APPROACH_RUN = 0.45  # m of straight walk onto the standoff, facing the stack
 # m from a standoff's pelvis to another stack's disc below which that face is crowded:
 # the robot's footprint (0.30 m) and GoTo's clearance (0.15 m) from stacks
@@ -48,6 +49,12 @@ def standoff_distance(
         clearance = PLACE_FLOOR_TOE_CLEARANCE if placing else FLOOR_TOE_CLEARANCE
     else:
         clearance = TOE_CLEARANCE
+    if floor and placing:
+        # Set down from the hinge, which reaches further: the largest boxes get their full
+        # clearance too (capped at 0.40 m, the large box's face was 10 cm from the toes,
+        # less after a short arrival, and it came down on the knees: Hanoi DR seeds 2039
+        # and 2057 at 15339b1)
+        high = max(high, body.hinge_reach - body.hinge_shift - PLACE_REACH_MARGIN)
     return min(max(box_depth / 2 + body.toe_reach + clearance, low), high)
 
 

@@ -695,7 +695,7 @@ def test_place_levels_the_palms_no_further_than_a_directive_may_ask():
 
     hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
     place = Place()
-    place.start(_obs(boxes={"b1": _leaning(-40.0)}, hands=hands), PlaceParams("b1", (0.34, 0, 0)))
+    place.start(_obs(boxes={"b1": _leaning(-40.0)}, hands=hands), PlaceParams("b1", (0.36, 0, 0)))
     high = DirectiveLimits().palm_pitch[1]
     assert place.held_pitch + place.config.level_range > high  # the level range reaches past
     for k in range(80):
@@ -885,6 +885,29 @@ def test_place_holds_its_target_to_the_feet_while_lowering():
     before = hands_x(place.step(seen(0.2)))
     assert hands_x(place.step(seen(0.22, jump=-0.06))) == pytest.approx(before, abs=1e-9)
     assert hands_x(place.step(seen(0.24, sway=0.05))) == pytest.approx(before - 0.05, abs=1e-9)
+
+
+def test_place_on_the_floor_steps_back_before_a_large_box_would_meet_the_knees():
+    # Traced (Hanoi DR seed 2057 at 15339b1): the large box's target 0.36 m ahead, within
+    # the hands' slack but its near face 5.5 cm beyond the toes; it came down on the knees.
+    size = np.array([0.345, 0.345, 0.34])
+    hands = {"left": np.array([0.4, 0.17, 0.20]), "right": np.array([0.4, -0.17, 0.20])}
+    held = BoxObservation("b3", np.array([0.4, 0.0, 0.80]), 0.0, size)
+
+    def planned(target_x):
+        place = Place()
+        obs = _obs(boxes={"b3": held}, hands=hands)
+        place.start(obs, PlaceParams("b3", (target_x, 0.0, 0.0)))
+        place.step(obs)
+        return place
+
+    near = planned(0.36)
+    assert near.phase == "approach"
+    assert near.posture.hinged
+    distance = standoff_distance(0.345, floor=True, placing=True)
+    # the standoff leaves the largest box its full clearance from the toes
+    assert distance - 0.345 / 2 - G1_BODY.toe_reach == pytest.approx(0.12)
+    assert planned(distance).phase == "lower"
 
 
 def test_place_opens_the_hands_about_the_box_where_they_hold_it():
