@@ -3,7 +3,11 @@
 Each side is a results directory of :mod:`benchmarks.hanoi_bench` (or its
 ``summary.json``).  For every setting both have, the success rates are
 compared with a two-sided two-proportion z-test (pooled); a difference counts
-as significant at p < 0.05.
+as significant at p < 0.05.  Where both directories keep their ``trials.jsonl``
+and ran some of the same seeds (the same instances), those episodes are also
+compared pairwise: McNemar's exact test on the seeds that succeeded on one side
+only, which are listed.  A paired test sees a change that ten or twenty points
+of unpaired noise would hide.
 
 Usage (also ``hanoi-tamp bench compare A B``)::
 
@@ -52,12 +56,65 @@ def two_proportion_p(wins_a: int, n_a: int, wins_b: int, n_b: int) -> float | No
     return math.erfc(abs(z) / math.sqrt(2))
 
 
+def mcnemar_p(only_a: int, only_b: int) -> float:
+    """Two-sided exact McNemar p-value: the discordant pairs split as a fair coin would."""
+    n = only_a + only_b
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(only_a, only_b) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+def load_outcomes(path: Path) -> dict[str, dict[int, bool]]:
+    """Success per seed per setting from a results directory's ``trials.jsonl`` ({} if none).
+
+    A seed recorded twice (a run resumed after a change of settings) keeps its last record.
+    """
+    log = (path if path.is_dir() else path.parent) / "trials.jsonl"
+    if not log.is_file():
+        return {}
+    out: dict[str, dict[int, bool]] = {}
+    for number, line in enumerate(log.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+            out.setdefault(record["setting"], {})[int(record["seed"])] = bool(record["success"])
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+            raise BadInputError(
+                f"{log} line {number} is not a hanoi benchmark trial record"
+            ) from None
+    return out
+
+
+def paired(a: dict[int, bool], b: dict[int, bool]) -> dict | None:
+    """The seeds both sides ran: how many, both/neither succeeded, which flipped, McNemar p."""
+    seeds = sorted(set(a) & set(b))
+    if not seeds:
+        return None
+    only_a = [s for s in seeds if a[s] and not b[s]]
+    only_b = [s for s in seeds if b[s] and not a[s]]
+    p = mcnemar_p(len(only_a), len(only_b))
+    return {
+        "seeds": len(seeds),
+        "first_seed": seeds[0],
+        "last_seed": seeds[-1],
+        "both": sum(a[s] and b[s] for s in seeds),
+        "neither": sum(not a[s] and not b[s] for s in seeds),
+        "only_a": only_a,
+        "only_b": only_b,
+        "p_value": p,
+        "significant": p < SIGNIFICANCE,
+    }
+
+
 def _mean(stat: dict | None) -> float | None:
     return None if stat is None else stat["mean"]
 
 
-def compare(a: dict, b: dict) -> dict:
-    """Per setting in both: each side's figures, B - A, and the success test."""
+def compare(a: dict, b: dict, outcomes: tuple[dict, dict] = ({}, {})) -> dict:
+    """Per setting in both: each side's figures, B - A, the success test and, where both
+    sides' per-seed ``outcomes`` (:func:`load_outcomes`) share seeds, the paired test."""
     out = {}
     for setting in sorted(set(a["results"]) & set(b["results"])):
         sa, sb = a["results"][setting], b["results"][setting]
@@ -88,6 +145,7 @@ def compare(a: dict, b: dict) -> dict:
             diff = None if va is None or vb is None else vb - va
             row[name] = {"a": va, "b": vb, "b_minus_a": diff}
         row["episodes"] = {"a": sa["episodes"], "b": sb["episodes"]}
+        row["paired"] = paired(outcomes[0].get(setting, {}), outcomes[1].get(setting, {}))
         out[setting] = row
     if not out:
         raise BadInputError(
@@ -108,7 +166,7 @@ def tables(result: dict, names: tuple[str, str]) -> list[Table]:
     for setting, row in result.items():
         p = row["p_value"]
         verdict = "significant" if row["significant"] else "not significant"
-        t = Table(title=f"{setting}: B - A success p = {_fmt(p)} ({verdict})")
+        t = Table(title=f"{setting}: B - A success, unpaired p = {_fmt(p)} ({verdict})")
         for column in ("metric", f"A {names[0]}", f"B {names[1]}", "B - A"):
             t.add_column(column)
         t.add_row("episodes", str(row["episodes"]["a"]), str(row["episodes"]["b"]), "")
@@ -116,6 +174,22 @@ def tables(result: dict, names: tuple[str, str]) -> list[Table]:
             if isinstance(cell, dict) and "b_minus_a" in cell:
                 t.add_row(name, _fmt(cell["a"]), _fmt(cell["b"]), _fmt(cell["b_minus_a"]))
         out.append(t)
+        pairs = row["paired"]
+        if pairs is not None:
+            verdict = "significant" if pairs["significant"] else "not significant"
+            t = Table(
+                title=f"{setting}, paired on {pairs['seeds']} shared seeds "
+                f"({pairs['first_seed']}-{pairs['last_seed']}): McNemar p = "
+                f"{_fmt(pairs['p_value'])} ({verdict})"
+            )
+            for column in ("outcome", "episodes", "seeds"):
+                t.add_column(column)
+            t.add_row("both succeeded", str(pairs["both"]), "")
+            t.add_row("neither", str(pairs["neither"]), "")
+            for side, key in ((names[0], "only_a"), (names[1], "only_b")):
+                seeds = pairs[key]
+                t.add_row(f"only {side}", str(len(seeds)), " ".join(map(str, seeds)))
+            out.append(t)
     return out
 
 
@@ -126,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, help="also write the comparison here")
     args = parser.parse_args(argv)
     try:
-        result = compare(load_summary(args.a), load_summary(args.b))
+        outcomes = (load_outcomes(args.a), load_outcomes(args.b))
+        result = compare(load_summary(args.a), load_summary(args.b), outcomes)
     except BadInputError as error:
         print(f"error: {error}", file=sys.stderr)
         return error.exit_code

@@ -17,6 +17,7 @@ from rich.console import Console
 
 from benchmarks import hanoi_bench as hb
 from benchmarks import hanoi_compare as hc
+from hanoi_tamp.errors import BadInputError
 
 # Fields that depend on the machine or the output directory, not on the episode.
 MACHINE_FIELDS = ("wall_seconds", "episode_wall", "trace", "trace_dir", "settings")
@@ -89,6 +90,25 @@ def _run(tmp_path, episodes, **kwargs):
     return hb.run_benchmark(
         episodes, (False,), settings, tmp_path, workers=1, console=Console(quiet=True)
     )
+
+
+def test_paired_comparison_counts_the_seeds_that_flipped(tmp_path):
+    assert hc.mcnemar_p(0, 0) == 1.0
+    assert hc.mcnemar_p(0, 6) == pytest.approx(2 / 64)
+    assert hc.mcnemar_p(3, 1) == pytest.approx(0.625)
+    a = {1: True, 2: True, 3: False, 4: False, 5: True}
+    b = {1: True, 2: False, 3: True, 4: False, 6: False}
+    pairs = hc.paired(a, b)
+    assert (pairs["seeds"], pairs["both"], pairs["neither"]) == (4, 1, 1)
+    assert (pairs["only_a"], pairs["only_b"]) == ([2], [3])
+    assert hc.paired(a, {7: True}) is None
+    log = tmp_path / "trials.jsonl"
+    record = {"setting": "dr", "seed": 2000, "success": False}
+    log.write_text(json.dumps(record) + "\n" + json.dumps(record | {"success": True}) + "\n")
+    assert hc.load_outcomes(tmp_path) == {"dr": {2000: True}}  # the last record counts
+    log.write_text('{"setting": "dr"}\n')
+    with pytest.raises(BadInputError, match="line 1 is not a hanoi benchmark trial"):
+        hc.load_outcomes(tmp_path)
 
 
 def test_an_interrupted_run_resumes_and_keeps_every_trace(tmp_path):
@@ -292,7 +312,9 @@ def test_cli_runs_compares_and_refuses_bad_input(tmp_path):
         assert json.loads((out / "summary.json").read_text())["results"]["nominal"]["episodes"] == 2
     compared = invoke("bench", "compare", a, b, "--json", tmp_path / "c.json")
     assert compared.exit_code == 0, compared.output
-    assert json.loads((tmp_path / "c.json").read_text())["nominal"]["significant"] is False
+    nominal = json.loads((tmp_path / "c.json").read_text())["nominal"]
+    assert nominal["significant"] is False
+    assert nominal["paired"]["seeds"] == 2 and nominal["paired"]["both"] == 2
     bad = invoke("bench", "hanoi", "--episodes", 1, "--planner", "nope", "--out", tmp_path / "x")
     assert bad.exit_code == 2 and "unknown planner 'nope'" in one_error_line(bad)
     missing = invoke("bench", "compare", a, tmp_path / "nowhere")
