@@ -85,12 +85,14 @@ class GripConfig:
     Hanoi seed 2's last move: at 0.05 the box arrived 3 cm clear, a few cm more tilted or
     sagging than planned, nudged the stack's top box through the final fine steps, and
     the G1 fell; at 0.10 the episode completed)."""
-    min_lift: float = 0.08
+    min_lift: float = 0.05
     """m below which such a lift is not made, so that only a box that would pass less than
-    ``tall_stack_margin - min_lift`` (2 cm) above the stack is raised: in Hanoi with three
-    boxes every carry to a stack arrived with the box's bottom 3.5 cm or more above its
-    top at the carry height (89 Places onto a stack: seeds 1020-1029 nominal and DR,
-    1030-1039 nominal)."""
+    ``tall_stack_margin - min_lift`` (5 cm) above the stack is raised.  At 0.08 (2 cm):
+    Hanoi DR seed 2015 (at 0da44fb) carried b1 to the stack b2 on b3 planned 2.3 cm above
+    it; held 1 cm lower than planned it passed 1.3 cm above b2 (0.54 kg), and the arrival's
+    fine steps pushed b2 20 cm over b3's edge, where it tipped off as b1 was set down.  In
+    Hanoi with three boxes, 89 Places onto a stack (seeds 1020-1039) had arrived 3.5 cm or
+    more above it at the carry height."""
 
 
 def squeeze_hands(width: float, forward: float, height: float, inset: float) -> dict:

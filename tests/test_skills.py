@@ -1483,3 +1483,7 @@ def test_a_box_carried_to_a_stack_taller_than_it_clears_is_raised_over_it():
     assert raised == pytest.approx(GripConfig().carry_height + carry.lift)
     # Three-box Hanoi's stacks of two: the box clears them at the carry height.
     assert _carry_to_stack([0.34, 0.66]).lift == 0.0
+    # A two-box stack 2.3 cm below the held box's bottom: it passed 1.3 cm above it, held
+    # lower than planned, and pushed its top box 20 cm over (Hanoi DR seed 2015).
+    near = _carry_to_stack([0.35, bottom - 0.023])
+    assert near.lift == pytest.approx(grip.tall_stack_margin - 0.023, abs=1e-6)
