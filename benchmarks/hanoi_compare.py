@@ -186,9 +186,9 @@ def tables(result: dict, names: tuple[str, str]) -> list[Table]:
                 t.add_column(column)
             t.add_row("both succeeded", str(pairs["both"]), "")
             t.add_row("neither", str(pairs["neither"]), "")
-            for side, key in ((names[0], "only_a"), (names[1], "only_b")):
+            for side, key in (("A", "only_a"), ("B", "only_b")):
                 seeds = pairs[key]
-                t.add_row(f"only {side}", str(len(seeds)), " ".join(map(str, seeds)))
+                t.add_row(f"only {side} succeeded", str(len(seeds)), " ".join(map(str, seeds)))
             out.append(t)
     return out
 
