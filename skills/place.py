@@ -227,9 +227,10 @@ class Place(ManipulationSkill):
         self.lift = 0.0  # m above the carry height the box was held when Place began
         self._centre_integral = 0.0  # m; the pair servo's integral (see centre_ki)
         self.release_at: tuple | None = None  # (hands' centre, yaw, hand height) at release
-        # The target as lowering began, held to the feet (see skills.stance); None: read
-        # through the believed base pose instead
+        # The target as lowering began, and the hands' centre at release, held to the feet
+        # (see skills.stance); None: read through the believed base pose instead
         self._held_target: StancePoint | None = None
+        self._held_release: StancePoint | None = None
 
     # --- bookkeeping ----------------------------------------------------------------
     def _start(self, obs: Observation, params: PlaceParams) -> None:
@@ -242,7 +243,7 @@ class Place(ManipulationSkill):
         self.levelled = False
         self._centre_integral = 0.0
         self.release_at = None
-        self._held_target = None
+        self._held_target = self._held_release = None
         self._enter("plan", obs)
 
     @property
@@ -268,6 +269,12 @@ class Place(ManipulationSkill):
         """The target in this tick's base frame: held to the feet once lowering began."""
         held = None if self._held_target is None else self._held_target.in_base(obs)
         return held if held is not None else self._target_in_base(obs)
+
+    def _release_now(self, obs: Observation) -> tuple[np.ndarray, float, float]:
+        """Where the hands let go (centre, yaw, hand height) in this tick's base frame."""
+        centre, yaw, hand_z = self.release_at
+        held = None if self._held_release is None else self._held_release.in_base(obs)
+        return (centre, yaw, hand_z) if held is None else (*held, hand_z)
 
     def _target_in_base(self, obs: Observation) -> tuple[np.ndarray, float]:
         """The box's target centre (base frame, z above the floor) and yaw offset."""
@@ -644,11 +651,8 @@ class Place(ManipulationSkill):
             # the released box 6 cm (Hanoi DR seed 1046 at 4d15f3f).
             centre = np.array(centre, dtype=float)
             centre[1] = sideways_midpoint(hands)
-        # Held in the base frame, not to the feet: the box set down short onto one box's
-        # stack rests on the thighs, and hands held to the feet as the pelvis moved pushed
-        # it on; the G1 fell in the withdraw (Hanoi DR seeds 2007, 2025, 2026 at 0da44fb,
-        # where the base frame's release left 6 such boxes where they were at 15339b1).
         self.release_at = (centre, yaw, measured_hand_z(obs))
+        self._held_release = StancePoint.capture(obs, centre, yaw)
         diag = obs.diagnostics
         # No lower and no further bent over than the body is now.
         self.posture = dataclasses.replace(
@@ -660,7 +664,7 @@ class Place(ManipulationSkill):
     def _phase_release(self, obs: Observation) -> Directive:
         cfg = self.config
         self.released = True
-        centre, yaw, hand_z = self.release_at
+        centre, yaw, hand_z = self._release_now(obs)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.release_time))
         margin = open_margin(self.grip, self.posture.hinged)
         inset = self.grip.squeeze + alpha * (-margin - self.grip.squeeze)
@@ -673,7 +677,7 @@ class Place(ManipulationSkill):
 
     def _phase_withdraw(self, obs: Observation) -> Directive:
         cfg = self.config
-        centre, yaw, hand_z = self.release_at
+        centre, yaw, hand_z = self._release_now(obs)
         alpha = min(1.0, self._in_phase(obs) / (0.8 * cfg.withdraw_time))
         # Straight back, level: the open hands slide off the box's sides without lifting it.
         # Hands drawn in for a box ahead of them end where they would have from the

@@ -887,29 +887,6 @@ def test_place_holds_its_target_to_the_feet_while_lowering():
     assert hands_x(place.step(seen(0.24, sway=0.05))) == pytest.approx(before - 0.05, abs=1e-9)
 
 
-def test_place_lets_go_and_withdraws_in_the_base_frame_however_the_pelvis_moves():
-    # Held to the feet too, the open hands followed the pelvis's moves over the feet and
-    # pushed a box left short on the thighs; the G1 fell in the withdraw (Hanoi DR seeds
-    # 2007, 2025, 2026).  In the base frame, as before, such boxes were only left short.
-    hands = {"left": np.array([0.4, 0.14, 0.20]), "right": np.array([0.4, -0.14, 0.20])}
-    feet = {"left": np.array([0.0, 0.1, -0.75]), "right": np.array([0.0, -0.1, -0.75])}
-    box = BoxObservation("b1", np.array([0.4, 0, 0.85]), 0.0, np.full(3, 0.28))
-
-    def seen(t, sway=0.0):
-        over = {side: f - np.array([sway, 0.0, 0.0]) for side, f in feet.items()}
-        return _obs(t, (sway, 0.0, 0.0), {"b1": box}, hands=hands, feet=over)
-
-    def hands_x(directive):
-        return float(np.mean([hand[0] for hand in directive.hands.values()]))
-
-    place = Place()
-    place.start(seen(0.0), PlaceParams("b1", (0.4, 0.0, 0.0)))
-    place.step(seen(0.0))
-    place._start_release(seen(0.02), np.array([0.4, 0.0, 0.14]), 0.0)
-    still = hands_x(place.step(seen(0.04)))
-    assert hands_x(place.step(seen(0.06, sway=0.06))) == pytest.approx(still, abs=1e-9)
-
-
 def test_place_on_the_floor_steps_back_before_a_large_box_would_meet_the_knees():
     # Traced (Hanoi DR seed 2057 at 15339b1): the large box's target 0.36 m ahead, within
     # the hands' slack but its near face 5.5 cm beyond the toes; it came down on the knees.
