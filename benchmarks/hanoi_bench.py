@@ -361,32 +361,34 @@ def table(summary: dict) -> Table:
     return out
 
 
-def plot(summary: dict, out_dir: Path) -> list[Path]:
-    """``survival.png`` (the cumulative-success curve) and ``failures.png``."""
+SETTING_COLORS = {"nominal": "tab:blue", "dr": "tab:red"}
+
+
+def survival_chart(curves: list[tuple[str, str, dict]], path: Path) -> Path:
+    """The cumulative-success curves ``(label, setting, setting summary)`` on one chart,
+    with the published final success of each setting drawn as a dashed line."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    paths = []
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    colors = {"nominal": "tab:blue", "dr": "tab:red"}
-    for setting, s in summary.items():
+    # One colour per setting when each has one curve; one per curve when runs are overlaid.
+    settings = [setting for _, setting, _ in curves]
+    own_colors = len(set(settings)) == len(settings)
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (label, setting, s) in enumerate(curves):
+        color = SETTING_COLORS.get(setting) if own_colors else palette[i % len(palette)]
         curve = [1.0, *s["survival_per_skill"]]  # every episode starts
-        ax.step(
-            range(len(curve)),
-            [100 * v for v in curve],
-            where="post",
-            color=colors.get(setting),
-            label=f"hanoi-tamp, {setting} (n={s['episodes']})",
-        )
+        ax.step(range(len(curve)), [100 * v for v in curve], where="post", color=color, label=label)
+    for setting in dict.fromkeys(settings):
         published = PUBLISHED.get(setting)
         if published is not None:
             ax.axhline(
                 100 * published,
                 ls="--",
                 lw=1,
-                color=colors.get(setting),
+                color=SETTING_COLORS.get(setting, "grey"),
                 label=f"published final success, {setting}",
             )
     ax.set(
@@ -397,10 +399,21 @@ def plot(summary: dict, out_dir: Path) -> list[Path]:
     )
     ax.legend(fontsize=8)
     fig.tight_layout()
-    paths.append(out_dir / "survival.png")
-    fig.savefig(paths[-1], dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
+    return path
 
+
+def plot(summary: dict, out_dir: Path) -> list[Path]:
+    """``survival.png`` (the cumulative-success curve) and ``failures.png``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curves = [(f"hanoi-tamp, {k} (n={s['episodes']})", k, s) for k, s in summary.items()]
+    paths = [survival_chart(curves, out_dir / "survival.png")]
+    colors = SETTING_COLORS
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, field, title in zip(
         axes,

@@ -291,7 +291,7 @@ def test_ray_gives_the_same_episodes_as_the_process_pool(tmp_path):
     assert by_key(tmp_path / "pool") == by_key(tmp_path / "ray")
 
 
-def test_cli_runs_compares_and_refuses_bad_input(tmp_path):
+def test_cli_runs_compares_overlays_and_refuses_bad_input(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     for out, planner in ((a, "pyperplan"), (b, "recursion")):
         result = invoke(
@@ -315,6 +315,13 @@ def test_cli_runs_compares_and_refuses_bad_input(tmp_path):
     nominal = json.loads((tmp_path / "c.json").read_text())["nominal"]
     assert nominal["significant"] is False
     assert nominal["paired"]["seeds"] == 2 and nominal["paired"]["both"] == 2
+    chart = tmp_path / "survival.png"
+    overlaid = invoke("bench", "survival", a, b, "--out", chart, "--label", "A", "--label", "B")
+    assert overlaid.exit_code == 0, overlaid.output
+    assert "A, nominal (n=2)" in overlaid.output and "B, nominal (n=2)" in overlaid.output
+    assert chart.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    unlabelled = invoke("bench", "survival", a, b, "--out", chart, "--label", "A")
+    assert unlabelled.exit_code == 2 and "1 labels for 2 result sets" in one_error_line(unlabelled)
     bad = invoke("bench", "hanoi", "--episodes", 1, "--planner", "nope", "--out", tmp_path / "x")
     assert bad.exit_code == 2 and "unknown planner 'nope'" in one_error_line(bad)
     missing = invoke("bench", "compare", a, tmp_path / "nowhere")

@@ -111,6 +111,28 @@ def compare_command(
             raise typer.Exit(code)
 
 
+@bench_app.command("survival")
+def survival_command(
+    runs: Annotated[list[Path], typer.Argument(help="results directories or summary.json")],
+    out: Annotated[Path, typer.Option(help="the chart to write (.png)")],
+    label: Annotated[
+        list[str] | None, typer.Option(help="one per run, in order (default: its name)")
+    ] = None,
+) -> None:
+    """Survival curves of several result sets on one chart, with the published rates.
+
+    Example: hanoi-tamp bench survival runs/nominal runs/dr --out survival.png
+    """
+    with user_errors():
+        survival = _benchmark("hanoi_survival")
+        argv = [str(r) for r in runs] + ["--out", str(out)]
+        for name in label or []:
+            argv += ["--label", name]
+        code = survival.main(argv)
+        if code:
+            raise typer.Exit(code)
+
+
 PASS_THROUGH = {"allow_extra_args": True, "ignore_unknown_options": True}
 
 
