@@ -413,7 +413,6 @@ def plot(summary: dict, out_dir: Path) -> list[Path]:
 
     curves = [(f"hanoi-tamp, {k} (n={s['episodes']})", k, s) for k, s in summary.items()]
     paths = [survival_chart(curves, out_dir / "survival.png")]
-    colors = SETTING_COLORS
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, field, title in zip(
         axes,
@@ -428,7 +427,7 @@ def plot(summary: dict, out_dir: Path) -> list[Path]:
                 [s[field].get(k, 0) for k in names],
                 width,
                 label=setting,
-                color=colors.get(setting),
+                color=SETTING_COLORS.get(setting),
             )
         ax.set_xticks([j + 0.4 - width / 2 for j in range(len(names))], names, rotation=20)
         ax.set(title=title, ylabel="episodes")
